@@ -1,0 +1,162 @@
+//! `sph_bench`: validation cases, benchmarks and stress runs (DESIGN.md command-line contracts).
+//!
+//! `sph_bench validate <hydrostatic|dam-break> [--solver dfsph|wcsph|seed] [--backend cpu]
+//! [--resolution N] [--json]` runs one validation case and prints its metrics and pass/fail.
+
+use anyhow::{Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+use sph_fluid::Method;
+use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "sph_bench", about = "sph_fluid validation, benchmarks and stress runs")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum Case {
+    Hydrostatic,
+    DamBreak,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum Backend {
+    Cpu,
+    Gpu,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run one validation case and check it against the targets.
+    Validate {
+        /// The case.
+        case: Case,
+        /// Solver method.
+        #[arg(long, default_value = "dfsph")]
+        solver: String,
+        /// Backend.
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        /// Resolution: H/dp (hydrostatic) or a/dp (dam break).
+        #[arg(long)]
+        resolution: Option<usize>,
+        /// DFSPH density tolerance (%).
+        #[arg(long)]
+        density_tol: Option<f64>,
+        /// WCSPH speed of sound (m/s).
+        #[arg(long)]
+        c0: Option<f64>,
+        /// Seed neighbour cap.
+        #[arg(long)]
+        seed_cap: Option<i64>,
+        /// Simulated time for the hydrostatic case (s).
+        #[arg(long, default_value_t = hydrostatic::DURATION)]
+        duration: f64,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A target: (metric, limit) with `value <= limit` passing.
+fn check(rows: &[(&str, f64, f64)]) -> bool {
+    rows.iter().all(|(_, v, lim)| v.is_finite() && v <= lim)
+}
+
+fn main() -> Result<()> {
+    env_logger_init();
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Validate { case, solver, backend, resolution, density_tol, c0, seed_cap, duration, json } => {
+            if backend == Backend::Gpu {
+                bail!("the GPU backend is not built yet (issue: GPU backend); use --backend cpu");
+            }
+            let Some(method) = Method::parse(&solver) else { bail!("unknown solver `{solver}`: dfsph, wcsph or seed") };
+            let res = resolution.unwrap_or(match case {
+                Case::Hydrostatic => 16,
+                Case::DamBreak => 16,
+            });
+            let cfg = CaseConfig { solver: method, resolution: res, density_tol_pct: density_tol, c0, seed_cap };
+            let t0 = Instant::now();
+            let (value, targets, pass) = match case {
+                Case::Hydrostatic => {
+                    let (r, _) = hydrostatic::run(&cfg, duration)?;
+                    let p_lim = if method == Method::Dfsph { 2.0 } else { 3.0 };
+                    let targets = vec![
+                        ("pressure_error_pct", r.pressure_error_pct, p_lim),
+                        ("density_error_avg_pct", r.density_error_avg_pct, if method == Method::Dfsph { 0.1 } else { 2.0 }),
+                        ("boundary_corrections", r.boundary_corrections as f64, 0.0),
+                        ("nan_count", r.nan_count as f64, 0.0),
+                    ];
+                    let pass = check(&targets);
+                    (serde_json::to_value(&r)?, targets, pass)
+                }
+                Case::DamBreak => {
+                    let (r, _) = dam_break::run(&cfg)?;
+                    let targets = vec![
+                        ("front_error_mean_pct", r.front_error_mean_pct, 10.0),
+                        ("mass_loss_pct", r.mass_loss_pct, 0.0),
+                        ("escaped", r.escaped as f64, 0.0),
+                    ];
+                    let pass = check(&targets);
+                    (serde_json::to_value(&r)?, targets, pass)
+                }
+            };
+            let wall = t0.elapsed().as_secs_f64();
+            let name = match case {
+                Case::Hydrostatic => "hydrostatic",
+                Case::DamBreak => "dam-break",
+            };
+            if json {
+                let mut obj = json!({
+                    "case": name, "solver": method.name(), "backend": "cpu", "resolution": res,
+                    "wall_s": wall, "pass": pass,
+                });
+                if let (Some(o), Some(v)) = (obj.as_object_mut(), value.as_object()) {
+                    for (k, x) in v {
+                        o.insert(k.clone(), x.clone());
+                    }
+                }
+                println!("{obj}");
+            } else {
+                println!("{name} ({}, cpu, resolution {res}): {:.1} s wall", method.name(), wall);
+                if let Some(v) = value.as_object() {
+                    for (k, x) in v {
+                        if k != "front" {
+                            println!("  {k:<28} {x}");
+                        }
+                    }
+                }
+                for (k, v, lim) in &targets {
+                    println!("  target {k:<21} {v:>10.4} <= {lim:<8} {}", if v <= lim { "PASS" } else { "FAIL" });
+                }
+                println!("{}", if pass { "PASS" } else { "FAIL" });
+            }
+            if !pass {
+                std::process::exit(1);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn env_logger_init() {
+    struct L;
+    impl log::Log for L {
+        fn enabled(&self, m: &log::Metadata<'_>) -> bool {
+            m.level() <= log::Level::Warn
+        }
+        fn log(&self, r: &log::Record<'_>) {
+            if self.enabled(r.metadata()) {
+                eprintln!("[{}] {}", r.level(), r.args());
+            }
+        }
+        fn flush(&self) {}
+    }
+    static LOGGER: L = L;
+    let _ = log::set_logger(&LOGGER).map(|()| log::set_max_level(log::LevelFilter::Warn));
+}

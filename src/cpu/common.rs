@@ -1,0 +1,98 @@
+//! Shared helpers of the CPU stages, the twin of `shaders/common.wgsl`: the neighbour loops over
+//! the 9 contiguous cell ranges, and the seed's capped scan from a random offset.
+
+use crate::grid::Grid;
+use crate::solver::SimUniforms;
+use glam::{UVec3, Vec3, Vec4};
+
+/// The sorted particle set of one kind (fluid or boundary) with its cell index.
+#[derive(Clone, Copy)]
+pub struct Set<'a> {
+    /// Positions (w: boundary mass Ψ for the boundary set, unused for fluid).
+    pub pos: &'a [Vec4],
+    /// `cell_start` (n_cells + 1).
+    pub start: &'a [u32],
+}
+
+/// Calls `f(j, x_ij, r)` for every particle `j` of `set` within the support of `x` (r < h),
+/// including `x` itself when it is in the set.
+#[inline]
+pub fn neighbors(g: &Grid, h: f32, set: Set<'_>, x: Vec3, mut f: impl FnMut(usize, Vec3, f32)) {
+    let h2 = h * h;
+    for (a, b) in g.ranges(g.coords(x), set.start) {
+        for j in a as usize..b as usize {
+            let d = x - set.pos[j].truncate();
+            let r2 = d.length_squared();
+            if r2 < h2 {
+                f(j, d, r2.sqrt());
+            }
+        }
+    }
+}
+
+/// A 32-bit integer hash (PCG-style), shared with WGSL.
+#[inline]
+pub fn hash(mut x: u32) -> u32 {
+    x = x.wrapping_mul(747796405).wrapping_add(2891336453);
+    let w = ((x >> ((x >> 28).wrapping_add(4))) ^ x).wrapping_mul(277803737);
+    (w >> 22) ^ w
+}
+
+/// The seed's capped neighbour search: scan the 27 cells starting at a random cell (hash of
+/// particle id and step), forward for even ids and backward for odd ones, stopping after `cap`
+/// neighbours within the support (self included). `cap == 0` scans everything.
+#[inline]
+pub fn neighbors_capped(
+    g: &Grid,
+    h: f32,
+    set: Set<'_>,
+    x: Vec3,
+    id: u32,
+    step: u32,
+    cap: u32,
+    mut f: impl FnMut(usize, Vec3, f32),
+) {
+    if cap == 0 {
+        neighbors(g, h, set, x, f);
+        return;
+    }
+    let h2 = h * h;
+    let c = g.coords(x);
+    let offset = hash(id ^ hash(step)) % 27;
+    let forward = id % 2 == 0;
+    let mut found = 0u32;
+    for t in 0..27u32 {
+        let k = if forward { (offset + t) % 27 } else { (offset + 27 - t) % 27 };
+        let cell = UVec3::new(c.x + k % 3 - 1, c.y + (k / 3) % 3 - 1, c.z + k / 9 - 1);
+        let id_c = g.id(cell) as usize;
+        for j in set.start[id_c] as usize..set.start[id_c + 1] as usize {
+            let d = x - set.pos[j].truncate();
+            let r2 = d.length_squared();
+            if r2 < h2 {
+                f(j, d, r2.sqrt());
+                found += 1;
+                if found >= cap {
+                    return;
+                }
+            }
+        }
+    }
+}
+
+/// Deterministic sum of per-particle values in f64 (fixed chunking, any thread count).
+pub fn sum(values: &[f32]) -> f64 {
+    use rayon::prelude::*;
+    values.par_chunks(4096).map(|c| c.iter().map(|&v| v as f64).sum::<f64>()).collect::<Vec<_>>().iter().sum()
+}
+
+/// Deterministic maximum.
+pub fn max(values: &[f32]) -> f32 {
+    use rayon::prelude::*;
+    values.par_iter().copied().reduce(|| 0.0, f32::max)
+}
+
+/// The fluid particle mass and support radius from the uniforms.
+#[inline]
+pub fn mh(u: &SimUniforms) -> (f32, f32) {
+    (u.mass, u.h)
+}

@@ -1,0 +1,37 @@
+//! Stage `dfsph_alpha`: the DFSPH factor αᵢ = ρᵢ / ((A + bB)·(A + B) + Σⱼ |m∇Wᵢⱼ|²) with
+//! A = Σⱼ m∇Wᵢⱼ, B = Σₖ Ψₖ∇Wᵢₖ and b = 2: the extrapolated wall pressure (`wall_pressure`) follows
+//! pᵢ, so a wall acts on the diagonal like mirrored fluid; 0 where the denominator is negligible.
+//! Mirrors `shaders/dfsph_alpha.wgsl`. Reads fluid and boundary sets, `density`; writes `alpha`.
+
+use super::common::{Set, neighbors};
+use crate::kernel::CubicSpline;
+use crate::solver::SimUniforms;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Relative threshold on the denominator, against (m σ / h)² (σ = 8/(π h³)).
+pub const ALPHA_EPS: f32 = 1e-6;
+
+/// Computes α for `i < u.n`.
+pub fn dfsph_alpha(u: &SimUniforms, fluid: Set<'_>, boundary: Set<'_>, density: &[f32], alpha: &mut [f32]) {
+    let g = u.grid();
+    let n = u.n as usize;
+    let (m, h) = (u.mass, u.h);
+    let k = CubicSpline::new(h);
+    let scale = m * 8.0 / (std::f32::consts::PI * h * h * h * h);
+    let eps = ALPHA_EPS * scale * scale;
+    alpha[..n].par_iter_mut().enumerate().for_each(|(i, a)| {
+        let x = fluid.pos[i].truncate();
+        let mut fluid_grad = Vec3::ZERO;
+        let mut sum_sq = 0.0f32;
+        neighbors(&g, h, fluid, x, |_, d, r| {
+            let gw = k.grad(d, r) * m;
+            fluid_grad += gw;
+            sum_sq += gw.length_squared();
+        });
+        let mut wall_grad = Vec3::ZERO;
+        neighbors(&g, h, boundary, x, |j, d, r| wall_grad += k.grad(d, r) * boundary.pos[j].w);
+        let den = (fluid_grad + wall_grad * 2.0).dot(fluid_grad + wall_grad) + sum_sq;
+        *a = if den > eps { density[i] / den } else { 0.0 };
+    });
+}

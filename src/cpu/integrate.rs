@@ -1,0 +1,77 @@
+//! Stage `integrate`: semi-implicit Euler in two halves selected by the uniform flags.
+//! KICK: vᵢ += dt (g + aᵢ) (aᵢ only when a non-pressure pass ran). DRIFT: the optional speed clamp,
+//! xᵢ += dt vᵢ, then the escape guard: a particle outside the domain box, or inside an obstacle,
+//! is projected back onto the surface and its outward velocity removed; each correction is counted.
+//! Mirrors `shaders/integrate.wgsl`. Reads `accel`, obstacles; writes `vel`, `pos`, `flags`
+//! (bit 0: escape corrected, bit 1: speed clamped).
+
+use crate::scene::Obstacle;
+use crate::solver::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
+
+/// Bit in `flags`: the escape guard fired.
+pub const ESCAPED: u32 = 1;
+/// Bit in `flags`: the speed clamp fired.
+pub const CLAMPED: u32 = 2;
+
+/// The stage for `i < u.n`.
+pub fn integrate(u: &SimUniforms, obstacles: &[Obstacle], accel: &[Vec4], vel: &mut [Vec4], pos: &mut [Vec4], flags: &mut [u32]) {
+    let n = u.n as usize;
+    let dt = u.dt;
+    let gr = u.gravity();
+    let (lo, hi) = (u.dmin(), u.dmax());
+    vel[..n].par_iter_mut().zip(pos[..n].par_iter_mut()).zip(flags[..n].par_iter_mut()).enumerate().for_each(
+        |(i, ((v4, x4), fl))| {
+            let mut v = v4.truncate();
+            let mut f = 0u32;
+            if u.flags & FLAG_KICK != 0 {
+                let a = if u.flags & FLAG_ACCEL != 0 { gr + accel[i].truncate() } else { gr };
+                v += a * dt;
+            }
+            if u.flags & FLAG_DRIFT != 0 {
+                if u.max_speed > 0.0 {
+                    let s = v.length();
+                    if s > u.max_speed {
+                        v *= u.max_speed / s;
+                        f |= CLAMPED;
+                    }
+                }
+                let mut x = x4.truncate() + v * dt;
+                for a in 0..3 {
+                    if x[a] < lo[a] {
+                        x[a] = lo[a];
+                        v[a] = v[a].max(0.0);
+                        f |= ESCAPED;
+                    } else if x[a] > hi[a] {
+                        x[a] = hi[a];
+                        v[a] = v[a].min(0.0);
+                        f |= ESCAPED;
+                    }
+                }
+                for o in obstacles {
+                    let s = o.sdf(x);
+                    if s < 0.0 {
+                        let nrm = o.normal(x);
+                        x -= nrm * s;
+                        let vn = v.dot(nrm);
+                        if vn < 0.0 {
+                            v -= nrm * vn;
+                        }
+                        f |= ESCAPED;
+                    }
+                }
+                *x4 = x.extend(0.0);
+            }
+            *v4 = v.extend(0.0);
+            *fl = f;
+        },
+    );
+}
+
+/// Projects a point out of the obstacles and into the domain (used for emitted particles too).
+pub fn inside_fluid_region(x: Vec3, lo: Vec3, hi: Vec3, obstacles: &[Obstacle], margin: f32) -> bool {
+    x.cmpge(lo + Vec3::splat(margin)).all()
+        && x.cmple(hi - Vec3::splat(margin)).all()
+        && obstacles.iter().all(|o| o.sdf(x) >= margin)
+}

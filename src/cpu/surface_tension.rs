@@ -1,0 +1,44 @@
+//! Stage `surface_tension`: Akinci 2013 cohesion and curvature,
+//! aᵢ += Σⱼ Kᵢⱼ (−γ m C(r) x̂ᵢⱼ − γ (nᵢ − nⱼ)), Kᵢⱼ = 2ρ0/(ρᵢ + ρⱼ).
+//! Dispatched only when γ > 0. Mirrors `shaders/surface_tension.wgsl`.
+//! Reads the fluid set, `density`, `normal`; writes `accel` (adds when the viscosity pass ran).
+
+use super::common::{Set, neighbors};
+use crate::solver::SimUniforms;
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
+use std::f32::consts::PI;
+
+/// Akinci's cohesion spline C(r) with support h.
+#[inline]
+pub fn cohesion(r: f32, h: f32) -> f32 {
+    if r > h || r <= 0.0 {
+        return 0.0;
+    }
+    let c = 32.0 / (PI * h.powi(9));
+    let t = (h - r) * (h - r) * (h - r) * r * r * r;
+    if 2.0 * r > h { c * t } else { c * (2.0 * t - h.powi(6) / 64.0) }
+}
+
+/// The stage for `i < u.n`.
+pub fn surface_tension(u: &SimUniforms, fluid: Set<'_>, density: &[f32], normal: &[Vec4], accel: &mut [Vec4], add: bool) {
+    let g = u.grid();
+    let n = u.n as usize;
+    let (m, h) = (u.mass, u.h);
+    let gamma = u.surface_tension;
+    accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
+        let x = fluid.pos[i].truncate();
+        let ni = normal[i].truncate();
+        let mut a = Vec3::ZERO;
+        neighbors(&g, h, fluid, x, |j, d, r| {
+            if j == i || r <= 0.0 {
+                return;
+            }
+            let kij = 2.0 * u.rho0 / (density[i] + density[j]);
+            let coh = d * (-gamma * m * cohesion(r, h) / r);
+            let curv = (ni - normal[j].truncate()) * -gamma;
+            a += (coh + curv) * kij;
+        });
+        *acc = if add { *acc + a.extend(0.0) } else { a.extend(0.0) };
+    });
+}

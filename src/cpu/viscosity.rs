@@ -1,0 +1,34 @@
+//! Stage `viscosity`: laminar viscosity (Morris 1997) and XSPH smoothing, as an acceleration,
+//! aᵢ = 2(d+2)ν Σⱼ (m/ρⱼ)(vᵢⱼ·xᵢⱼ)/(|xᵢⱼ|² + 0.01h²)∇Wᵢⱼ + (ε/dt) Σⱼ (m/ρⱼ)(vⱼ − vᵢ)Wᵢⱼ.
+//! Fluid–fluid only (walls are free-slip). Dispatched only when ν > 0 or ε > 0.
+//! Mirrors `shaders/viscosity.wgsl`. Reads the fluid set, `vel`, `density`; writes `accel`.
+
+use super::common::{Set, neighbors};
+use crate::kernel::CubicSpline;
+use crate::solver::{SimUniforms, VISC_ETA2};
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
+
+/// The stage for `i < u.n` (overwrites `accel`).
+pub fn viscosity(u: &SimUniforms, fluid: Set<'_>, vel: &[Vec4], density: &[f32], accel: &mut [Vec4]) {
+    let g = u.grid();
+    let n = u.n as usize;
+    let (m, h, dt) = (u.mass, u.h, u.dt);
+    let k = CubicSpline::new(h);
+    let c_visc = 2.0 * (3.0 + 2.0) * u.viscosity;
+    let c_xsph = u.xsph / dt;
+    let eta2 = VISC_ETA2 * h * h;
+    accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
+        let x = fluid.pos[i].truncate();
+        let vi = vel[i].truncate();
+        let mut a = Vec3::ZERO;
+        neighbors(&g, h, fluid, x, |j, d, r| {
+            let vj = vel[j].truncate();
+            let vol = m / density[j];
+            let vij = vi - vj;
+            a += k.grad(d, r) * (c_visc * vol * vij.dot(d) / (r * r + eta2));
+            a += (vj - vi) * (c_xsph * vol * k.w(r));
+        });
+        *acc = a.extend(0.0);
+    });
+}

@@ -1,0 +1,42 @@
+//! Stage `wall_pressure`: the pressure of the boundary particles, extrapolated from the fluid
+//! (Adami et al. 2012, as used for implicit SPH by Band et al. 2018):
+//! p_k = (Σ_f p_f W_kf + g·Σ_f ρ_f (x_k − x_f) W_kf) / Σ_f W_kf, clamped at 0, for static walls.
+//! The wall then continues the fluid's pressure field, gradient included, so resting water is
+//! supported at walls and in corners as in the bulk. `pressure_accel` uses it in the symmetric
+//! form Σₖ Ψₖ (prᵢ + pr_k)∇Wᵢₖ. For the Jacobi increments of the DFSPH solves the same
+//! extrapolation runs without the gravity term and without the clamp (`total = false`).
+//! Mirrors `shaders/wall_pressure.wgsl`. Reads the fluid set, `pr`, `density`; writes `bpr`
+//! (p_k/ρ0²) for every boundary particle.
+
+use super::common::{Set, neighbors};
+use crate::kernel::CubicSpline;
+use crate::solver::SimUniforms;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// The stage for every boundary particle.
+pub fn wall_pressure(u: &SimUniforms, fluid: Set<'_>, boundary: Set<'_>, pr: &[f32], density: &[f32], total: bool, bpr: &mut [f32]) {
+    let g = u.grid();
+    let h = u.h;
+    let k = CubicSpline::new(h);
+    let grav = if total { u.gravity() } else { Vec3::ZERO };
+    let inv_rho0_2 = 1.0 / (u.rho0 * u.rho0);
+    let nb = u.n_boundary as usize;
+    bpr[..nb].par_iter_mut().enumerate().for_each(|(b, out)| {
+        let x = boundary.pos[b].truncate();
+        let (mut sw, mut sp, mut sr) = (0.0f32, 0.0f32, Vec3::ZERO);
+        neighbors(&g, h, fluid, x, |f, d, r| {
+            let w = k.w(r);
+            let rho = density[f];
+            sw += w;
+            sp += pr[f] * rho * rho * w;
+            sr += d * (rho * w);
+        });
+        *out = if sw > 0.0 {
+            let p = (sp + grav.dot(sr)) / sw;
+            (if total { p.max(0.0) } else { p }) * inv_rho0_2
+        } else {
+            0.0
+        };
+    });
+}

@@ -1,0 +1,804 @@
+//! The solver: the per-step uniforms shared with WGSL, the pipeline assembled from what a scene
+//! enables, the adaptive time step, the NaN guard with rollback, and [`Simulation`], which owns
+//! the parameters, emitters, sinks and simulated time and drives a backend.
+//!
+//! Reads: a [`Scene`] and parameter changes. Writes: the particle state (through the backend)
+//! and [`StepStats`].
+
+use crate::cpu::CpuSolver;
+use crate::emit::{Emitter, EmitterDef, SinkDef};
+use crate::grid::Grid;
+use crate::params::{FluidParams, Method, ParamError, ParamValue};
+use crate::particles::Particles;
+use crate::scene::{Obstacle, Scene};
+use bytemuck::{Pod, Zeroable};
+use glam::{Vec3, Vec4};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Tait exponent γ.
+pub const TAIT_GAMMA: f32 = 7.0;
+/// Viscosity regulariser η² = 0.01 h² (Morris 1997).
+pub const VISC_ETA2: f32 = 0.01;
+
+/// Per-step constants, laid out exactly like `struct SimUniforms` in `shaders/common.wgsl`.
+/// Every field is a 4-byte scalar; the struct is padded to a multiple of 16 bytes.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct SimUniforms {
+    /// Grid origin x (m).
+    pub origin_x: f32,
+    /// Grid origin y (m).
+    pub origin_y: f32,
+    /// Grid origin z (m).
+    pub origin_z: f32,
+    /// Grid cell size (= h) (m).
+    pub cell: f32,
+    /// Cells along x.
+    pub nx: u32,
+    /// Cells along y.
+    pub ny: u32,
+    /// Cells along z.
+    pub nz: u32,
+    /// Total cells.
+    pub n_cells: u32,
+    /// Domain min x.
+    pub dmin_x: f32,
+    /// Domain min y.
+    pub dmin_y: f32,
+    /// Domain min z.
+    pub dmin_z: f32,
+    /// Particle spacing dp.
+    pub dp: f32,
+    /// Domain max x.
+    pub dmax_x: f32,
+    /// Domain max y.
+    pub dmax_y: f32,
+    /// Domain max z.
+    pub dmax_z: f32,
+    /// Support radius h.
+    pub h: f32,
+    /// Gravity x.
+    pub g_x: f32,
+    /// Gravity y.
+    pub g_y: f32,
+    /// Gravity z.
+    pub g_z: f32,
+    /// Time step of this step (s).
+    pub dt: f32,
+    /// Active fluid particles.
+    pub n: u32,
+    /// Boundary particles.
+    pub n_boundary: u32,
+    /// Method: 0 dfsph, 1 wcsph, 2 seed.
+    pub method: u32,
+    /// Feature flags (`FLAG_*`).
+    pub flags: u32,
+    /// Fluid particle mass (kg).
+    pub mass: f32,
+    /// Rest density ρ0.
+    pub rho0: f32,
+    /// Kinematic viscosity ν.
+    pub viscosity: f32,
+    /// XSPH ε.
+    pub xsph: f32,
+    /// Surface tension γ.
+    pub surface_tension: f32,
+    /// Tait B = ρ0 c0²/γ (WCSPH) or seed stiffness k.
+    pub stiffness: f32,
+    /// Speed clamp (0 = off).
+    pub max_speed: f32,
+    /// Seed neighbour cap (0 = none).
+    pub seed_cap: u32,
+    /// Step index (seeds the seed method's random scan offset).
+    pub step: u32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// `flags`: the viscosity/XSPH pass ran, so `accel` holds non-pressure accelerations.
+pub const FLAG_ACCEL: u32 = 1;
+/// `flags`: integrate adds `dt * (g + accel)` to the velocity.
+pub const FLAG_KICK: u32 = 2;
+/// `flags`: integrate moves positions by `dt * v` and applies the escape guard.
+pub const FLAG_DRIFT: u32 = 4;
+
+impl SimUniforms {
+    /// The grid described by these uniforms.
+    pub fn grid(&self) -> Grid {
+        Grid {
+            origin: Vec3::new(self.origin_x, self.origin_y, self.origin_z),
+            cell: self.cell,
+            dims: glam::UVec3::new(self.nx, self.ny, self.nz),
+        }
+    }
+    /// Gravity.
+    pub fn gravity(&self) -> Vec3 {
+        Vec3::new(self.g_x, self.g_y, self.g_z)
+    }
+    /// Domain min.
+    pub fn dmin(&self) -> Vec3 {
+        Vec3::new(self.dmin_x, self.dmin_y, self.dmin_z)
+    }
+    /// Domain max.
+    pub fn dmax(&self) -> Vec3 {
+        Vec3::new(self.dmax_x, self.dmax_y, self.dmax_z)
+    }
+}
+
+/// What a scene enables; the pipeline is assembled from it, and disabled features cost nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Features {
+    /// The method.
+    pub method: Method,
+    /// ν > 0 or ε > 0: the viscosity pass runs.
+    pub viscosity: bool,
+    /// γ > 0: the surface normal and tension passes run.
+    pub surface_tension: bool,
+    /// Any emitter exists.
+    pub emitters: bool,
+    /// Any sink exists.
+    pub sinks: bool,
+    /// Any obstacle exists (the escape guard also tests obstacles).
+    pub obstacles: bool,
+}
+
+impl Features {
+    /// The stages of one step, in order, with the solver loops unrolled to `div_iters` and
+    /// `dens_iters` iterations. This is the dispatch list both backends follow (the GPU counts
+    /// its dispatches against it).
+    pub fn stages(&self, div_iters: usize, dens_iters: usize) -> Vec<&'static str> {
+        let mut s = vec!["cell_id", "sort", "reorder", "cell_range", "density"];
+        match self.method {
+            Method::Dfsph => {
+                s.push("dfsph_alpha");
+                s.push("pressure_accel"); // divergence warm start
+                for _ in 0..div_iters {
+                    s.push("divergence");
+                    s.push("pressure_accel");
+                }
+            }
+            Method::Wcsph => s.push("pressure"),
+            Method::Seed => {}
+        }
+        if self.viscosity && self.method != Method::Seed {
+            s.push("viscosity");
+        }
+        if self.surface_tension {
+            s.push("surface_normal");
+            s.push("surface_tension");
+        }
+        match self.method {
+            Method::Dfsph => {
+                s.push("integrate"); // kick
+                s.push("pressure_accel"); // density warm start
+                for _ in 0..dens_iters {
+                    s.push("pressure");
+                    s.push("pressure_accel");
+                }
+                s.push("integrate"); // drift
+            }
+            Method::Wcsph => {
+                s.push("integrate"); // kick
+                s.push("pressure_accel");
+                s.push("integrate"); // drift
+            }
+            Method::Seed => {
+                s.push("seed_forces");
+                s.push("integrate"); // kick + drift
+            }
+        }
+        if self.emitters {
+            s.push("emit");
+        }
+        if self.sinks {
+            s.push("sink");
+        }
+        s.push("check");
+        s
+    }
+}
+
+/// Statistics of one step (also what the node publishes on `fluid/stats`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct StepStats {
+    /// Simulated time after the step (s).
+    pub t: f64,
+    /// Time step used (s).
+    pub dt: f64,
+    /// Steps taken so far.
+    pub steps: u64,
+    /// DFSPH divergence-solve iterations in this step.
+    pub divergence_iterations: u32,
+    /// DFSPH density-solve iterations in this step.
+    pub density_iterations: u32,
+    /// Final average density error of the density solve (%), or the average compression (WCSPH,
+    /// seed).
+    pub density_error_pct: f64,
+    /// Final average divergence error (% of ρ0 per dt).
+    pub divergence_error_pct: f64,
+    /// Active particles.
+    pub particles: usize,
+    /// Escape-guard corrections in this step (healthy: 0).
+    pub escapes: u32,
+    /// Speed-clamp activations in this step.
+    pub speed_clamps: u32,
+    /// Particles emitted in this step.
+    pub emitted: u32,
+    /// Particles removed by sinks in this step.
+    pub sunk: u32,
+    /// Emitter candidates dropped (occupied space or full capacity).
+    pub emit_blocked: u32,
+    /// Rollbacks after a NaN/Inf in this step.
+    pub rollbacks: u32,
+    /// Largest speed at the end of the step (m/s).
+    pub v_max: f64,
+    /// Wall time of the step (ms).
+    pub wall_ms: f64,
+    /// Backend name.
+    pub backend: &'static str,
+}
+
+/// Errors of the solver.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    /// The state kept blowing up even at the smallest time step.
+    #[error("the simulation diverged: NaN/Inf persisted after {0} rollbacks down to dt = {1:e} s")]
+    Diverged(u32, f64),
+    /// A rejected parameter change.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// A rejected emitter or sink.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Per-step report of a backend.
+#[derive(Debug, Clone, Default)]
+pub struct BackendReport {
+    /// Divergence iterations.
+    pub div_iters: u32,
+    /// Density iterations.
+    pub dens_iters: u32,
+    /// Density error (%).
+    pub dens_err: f64,
+    /// Divergence error (%).
+    pub div_err: f64,
+    /// Escape corrections.
+    pub escapes: u32,
+    /// Speed clamps.
+    pub clamps: u32,
+    /// Emitted.
+    pub emitted: u32,
+    /// Emitter candidates rejected.
+    pub emit_blocked: u32,
+    /// Sunk.
+    pub sunk: u32,
+    /// Max speed after the step.
+    pub v_max: f32,
+    /// Max |a| of the non-pressure + pressure acceleration (WCSPH dt rule).
+    pub a_max: f32,
+    /// False when NaN/Inf appeared.
+    pub finite: bool,
+}
+
+/// Solver-loop settings of one step.
+#[derive(Debug, Clone, Copy)]
+pub struct SolveSettings {
+    /// Density tolerance (fraction, not %).
+    pub density_tol: f32,
+    /// Divergence tolerance (fraction of ρ0 per dt).
+    pub divergence_tol: f32,
+    /// Minimum iterations.
+    pub min_iters: u32,
+    /// Maximum iterations.
+    pub max_iters: u32,
+}
+
+/// Everything fixed for the lifetime of a scene that the backends need.
+#[derive(Debug, Clone)]
+pub struct Statics {
+    /// Grid.
+    pub grid: Grid,
+    /// Boundary particles sorted by cell, w = Ψ (kg).
+    pub boundary: Vec<Vec4>,
+    /// `cell_start` of the sorted boundary (n_cells + 1).
+    pub boundary_start: Vec<u32>,
+    /// Obstacles (escape guard).
+    pub obstacles: Vec<Obstacle>,
+}
+
+/// The simulation: parameters, emitters, sinks, time, rollback and a backend.
+pub struct Simulation {
+    scene: Scene,
+    params: FluidParams,
+    statics: Statics,
+    backend: CpuSolver,
+    emitters: Vec<Emitter>,
+    sinks: Vec<SinkDef>,
+    t: f64,
+    steps: u64,
+    dt_factor: f64,
+    good_steps: u64,
+    last_v_max: f32,
+    last_a_max: f32,
+    c0: f64,
+    seed_k: f64,
+    /// Lifetime totals.
+    pub totals: StepStats,
+}
+
+/// How far below dt_min·… a rollback may halve before giving up.
+const MAX_ROLLBACKS: u32 = 24;
+
+impl Simulation {
+    /// Builds a simulation of a scene on the CPU backend.
+    pub fn new(scene: Scene) -> Simulation {
+        let params = scene.params.clone();
+        let (dmin, dmax) = scene.domain();
+        let dp = params.particle_spacing as f32;
+        let grid = Grid::covering(dmin, dmax, 2.0 * dp);
+        let (mut boundary, boundary_start) = crate::cpu::sort_boundary(&grid, &scene.boundary);
+        let psi = boundary_mass(&params);
+        boundary.iter_mut().for_each(|b| b.w = psi);
+        let statics = Statics { grid, boundary, boundary_start, obstacles: scene.file.obstacles.clone() };
+        let mut positions = scene.positions.clone();
+        if params.method() == Method::Wcsph {
+            hydrostatic_compress(&mut positions, &params, wcsph_c0(&scene, &params));
+        }
+        let mut particles = Particles::new(scene.capacity, &positions, &scene.velocities);
+        hydrostatic_kappa(&mut particles, &params);
+        let backend = CpuSolver::new(&statics, particles);
+        let emitters = scene.file.emitters.iter().map(|e| Emitter::new(e.clone(), params.particle_spacing)).collect();
+        let sinks = scene.file.sinks.clone();
+        let mut sim = Simulation {
+            c0: 0.0,
+            seed_k: 0.0,
+            scene,
+            params,
+            statics,
+            backend,
+            emitters,
+            sinks,
+            t: 0.0,
+            steps: 0,
+            dt_factor: 1.0,
+            good_steps: 0,
+            last_v_max: 0.0,
+            last_a_max: 0.0,
+            totals: StepStats::default(),
+        };
+        sim.derive_constants();
+        sim.last_v_max = sim.backend.particles().vel[..sim.backend.particles().n]
+            .iter()
+            .map(|v| v.truncate().length())
+            .fold(0.0, f32::max);
+        sim
+    }
+
+    fn derive_constants(&mut self) {
+        self.c0 = wcsph_c0(&self.scene, &self.params);
+        self.seed_k = if self.params.seed_stiffness > 0.0 {
+            self.params.seed_stiffness
+        } else {
+            (10.0 * self.scene.v_max_estimate(&self.params)).powi(2)
+        };
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// Current parameters.
+    pub fn params(&self) -> &FluidParams {
+        &self.params
+    }
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+/// The WCSPH speed of sound in use (m/s).
+    pub fn speed_of_sound(&self) -> f64 {
+        self.c0
+    }
+    /// The particle state.
+    pub fn particles(&self) -> &Particles {
+        self.backend.particles()
+    }
+    /// The CPU backend (stage-level access for tests and benchmarks).
+    pub fn cpu(&self) -> &CpuSolver {
+        &self.backend
+    }
+    /// Static geometry.
+    pub fn statics(&self) -> &Statics {
+        &self.statics
+    }
+    /// Per-particle fluid mass (kg).
+    pub fn mass(&self) -> f64 {
+        self.params.rest_density * self.params.particle_spacing.powi(3)
+    }
+    /// Live emitters.
+    pub fn emitters(&self) -> &[Emitter] {
+        &self.emitters
+    }
+    /// Live sinks.
+    pub fn sinks(&self) -> &[SinkDef] {
+        &self.sinks
+    }
+
+    /// What the current scene and parameters enable.
+    pub fn features(&self) -> Features {
+        Features {
+            method: self.params.method(),
+            viscosity: self.params.viscosity > 0.0 || self.params.xsph > 0.0,
+            surface_tension: self.params.surface_tension > 0.0,
+            emitters: !self.emitters.is_empty(),
+            sinks: !self.sinks.is_empty(),
+            obstacles: !self.statics.obstacles.is_empty(),
+        }
+    }
+
+    /// Applies parameter changes all-or-nothing (between steps). Read-only parameters are
+    /// rejected; on error nothing changes.
+    pub fn set_params(&mut self, changes: &[(String, ParamValue)]) -> Result<(), ParamError> {
+        let before = self.params.method();
+        self.params.set_many(changes, true)?;
+        self.derive_constants();
+        if before != self.params.method() {
+            self.backend.clear_warm_start();
+        }
+        Ok(())
+    }
+
+    /// Creates or replaces an emitter by name. A replaced emitter keeps its phase.
+    pub fn set_emitter(&mut self, def: EmitterDef) -> Result<(), SolverError> {
+        def.check().map_err(SolverError::Invalid)?;
+        let (dmin, dmax) = self.scene.domain();
+        let p = def.pos();
+        if !(p.cmpge(dmin).all() && p.cmple(dmax).all()) {
+            return Err(SolverError::Invalid(format!("emitter `{}`: position {:?} is outside the domain", def.name, def.position)));
+        }
+        if let Some(e) = self.emitters.iter_mut().find(|e| e.def.name == def.name) {
+            e.def = def;
+        } else {
+            self.emitters.push(Emitter::new(def, self.params.particle_spacing));
+        }
+        Ok(())
+    }
+
+    /// Removes an emitter; false if there was none of that name.
+    pub fn remove_emitter(&mut self, name: &str) -> bool {
+        let before = self.emitters.len();
+        self.emitters.retain(|e| e.def.name != name);
+        before != self.emitters.len()
+    }
+
+    /// Creates or replaces a sink by name.
+    pub fn set_sink(&mut self, def: SinkDef) -> Result<(), SolverError> {
+        def.check().map_err(SolverError::Invalid)?;
+        if let Some(s) = self.sinks.iter_mut().find(|s| s.name == def.name) {
+            *s = def;
+        } else {
+            self.sinks.push(def);
+        }
+        Ok(())
+    }
+
+    /// Removes a sink; false if there was none of that name.
+    pub fn remove_sink(&mut self, name: &str) -> bool {
+        let before = self.sinks.len();
+        self.sinks.retain(|s| s.name != name);
+        before != self.sinks.len()
+    }
+
+    /// Returns to the scene's initial state: its particles, emitters and sinks. Parameters keep
+    /// their current values, read-only ones included, so a reset is how a new spacing takes
+    /// effect. If the scene cannot be rebuilt with them, nothing changes and the error says why.
+    pub fn reset(&mut self) -> Result<(), SolverError> {
+        let scene = Scene::build(self.scene.file.clone(), Some(self.params.clone()))
+            .map_err(|e| SolverError::Invalid(e.to_string()))?;
+        *self = Simulation::new(scene);
+        Ok(())
+    }
+
+    /// The uniforms for a step of length `dt`.
+    pub fn uniforms(&self, dt: f32) -> SimUniforms {
+        let p = &self.params;
+        let g = self.statics.grid;
+        let (dmin, dmax) = self.scene.domain();
+        let grav = p.gravity_vec();
+        let method = p.method();
+        let rho0 = p.rest_density as f32;
+        let dp = p.particle_spacing as f32;
+        SimUniforms {
+            origin_x: g.origin.x,
+            origin_y: g.origin.y,
+            origin_z: g.origin.z,
+            cell: g.cell,
+            nx: g.dims.x,
+            ny: g.dims.y,
+            nz: g.dims.z,
+            n_cells: g.num_cells() as u32,
+            dmin_x: dmin.x,
+            dmin_y: dmin.y,
+            dmin_z: dmin.z,
+            dp,
+            dmax_x: dmax.x,
+            dmax_y: dmax.y,
+            dmax_z: dmax.z,
+            h: 2.0 * dp,
+            g_x: grav.x,
+            g_y: grav.y,
+            g_z: grav.z,
+            dt,
+            n: self.backend.particles().n as u32,
+            n_boundary: self.statics.boundary.len() as u32,
+            method: match method {
+                Method::Dfsph => 0,
+                Method::Wcsph => 1,
+                Method::Seed => 2,
+            },
+            flags: 0,
+            mass: (p.rest_density * p.particle_spacing.powi(3)) as f32,
+            rho0,
+            viscosity: p.viscosity as f32,
+            xsph: p.xsph as f32,
+            surface_tension: p.surface_tension as f32,
+            stiffness: match method {
+                Method::Seed => self.seed_k as f32,
+                _ => (p.rest_density * self.c0 * self.c0 / TAIT_GAMMA as f64) as f32,
+            },
+            max_speed: p.max_speed as f32,
+            seed_cap: p.seed_neighbor_cap as u32,
+            step: self.steps as u32,
+            _pad: 0,
+        }
+    }
+
+    /// The time step the adaptive rule picks now (before the rollback factor).
+    pub fn adaptive_dt(&self) -> f64 {
+        let p = &self.params;
+        let dp = p.particle_spacing;
+        let h = 2.0 * dp;
+        let mut v_max = self.last_v_max as f64;
+        for e in &self.emitters {
+            if e.def.active_at(self.t) {
+                v_max = v_max.max(e.def.speed);
+            }
+        }
+        let mut dt = p.dt_max;
+        match p.method() {
+            Method::Seed => {
+                let c = self.seed_k.sqrt();
+                dt = dt.min(0.25 * h / c.max(1e-6));
+            }
+            m => {
+                if v_max > 0.0 {
+                    dt = dt.min(p.cfl * dp / v_max);
+                }
+                if m == Method::Wcsph {
+                    dt = dt.min(0.25 * h / (self.c0 + v_max));
+                    let a = (self.last_a_max as f64).max(p.gravity_vec().length() as f64);
+                    if a > 0.0 {
+                        dt = dt.min(0.25 * (h / a).sqrt());
+                    }
+                }
+            }
+        }
+        if p.viscosity > 0.0 {
+            dt = dt.min(0.125 * h * h / p.viscosity);
+        }
+        dt.max(p.dt_min)
+    }
+
+    /// Advances one step. On NaN/Inf, restores the state from before the step, halves dt and
+    /// retries; gives up (with an error, state restored) after repeated failures.
+    pub fn step(&mut self) -> Result<StepStats, SolverError> {
+        let start = Instant::now();
+        let saved = self.backend.particles().clone();
+        let saved_emitters = self.emitters.clone();
+        let mut rollbacks = 0;
+        loop {
+            let dt = (self.adaptive_dt() * self.dt_factor).max(self.params.dt_min * self.dt_factor);
+            let rep = self.try_step(dt as f32);
+            if rep.finite {
+                self.t += dt;
+                self.steps += 1;
+                self.good_steps += 1;
+                if self.dt_factor < 1.0 && self.good_steps >= 50 {
+                    self.dt_factor = (self.dt_factor * 2.0).min(1.0);
+                    self.good_steps = 0;
+                }
+                self.last_v_max = rep.v_max;
+                self.last_a_max = rep.a_max;
+                let st = StepStats {
+                    t: self.t,
+                    dt,
+                    steps: self.steps,
+                    divergence_iterations: rep.div_iters,
+                    density_iterations: rep.dens_iters,
+                    density_error_pct: rep.dens_err * 100.0,
+                    divergence_error_pct: rep.div_err * 100.0,
+                    particles: self.backend.particles().n,
+                    escapes: rep.escapes,
+                    speed_clamps: rep.clamps,
+                    emitted: rep.emitted,
+                    sunk: rep.sunk,
+                    emit_blocked: rep.emit_blocked,
+                    rollbacks,
+                    v_max: rep.v_max as f64,
+                    wall_ms: start.elapsed().as_secs_f64() * 1e3,
+                    backend: "cpu",
+                };
+                self.accumulate(&st);
+                return Ok(st);
+            }
+            rollbacks += 1;
+            self.backend.restore(&saved);
+            self.emitters = saved_emitters.clone();
+            self.dt_factor *= 0.5;
+            self.good_steps = 0;
+            log::warn!(
+                "step {}: NaN/Inf detected; restored the last good state and halved dt to {:.3e} s",
+                self.steps,
+                dt * 0.5
+            );
+            if rollbacks >= MAX_ROLLBACKS {
+                self.totals.rollbacks += rollbacks;
+                return Err(SolverError::Diverged(rollbacks, dt));
+            }
+        }
+    }
+
+    fn accumulate(&mut self, st: &StepStats) {
+        let t = &mut self.totals;
+        t.t = st.t;
+        t.dt = st.dt;
+        t.steps = st.steps;
+        t.particles = st.particles;
+        t.escapes += st.escapes;
+        t.speed_clamps += st.speed_clamps;
+        t.emitted += st.emitted;
+        t.sunk += st.sunk;
+        t.emit_blocked += st.emit_blocked;
+        t.rollbacks += st.rollbacks;
+        t.divergence_iterations += st.divergence_iterations;
+        t.density_iterations += st.density_iterations;
+        t.wall_ms += st.wall_ms;
+        t.backend = st.backend;
+    }
+
+    fn try_step(&mut self, dt: f32) -> BackendReport {
+        let u = self.uniforms(dt);
+        let f = self.features();
+        let p = &self.params;
+        let solve = SolveSettings {
+            density_tol: (p.dfsph_max_density_error / 100.0) as f32,
+            divergence_tol: (p.dfsph_max_divergence_error / 100.0) as f32,
+            min_iters: p.dfsph_min_iterations as u32,
+            max_iters: p.dfsph_max_iterations as u32,
+        };
+        let dp = p.particle_spacing;
+        let mut candidates = Vec::new();
+        for e in &mut self.emitters {
+            candidates.extend(e.plan(self.t, dt as f64, dp));
+        }
+        self.backend.step(&u, &f, &solve, &self.statics, &self.sinks, &candidates)
+    }
+
+    /// Steps until simulated time reaches `t_end` (or an error).
+    pub fn run_until(&mut self, t_end: f64, mut each: impl FnMut(&Simulation, &StepStats)) -> Result<(), SolverError> {
+        while self.t < t_end - 1e-12 {
+            let st = self.step()?;
+            each(self, &st);
+        }
+        Ok(())
+    }
+
+    /// Replaces the particle state (used by the validation cases to set up special states).
+    pub fn set_particles(&mut self, p: Particles) {
+        self.backend.restore(&p);
+    }
+}
+
+/// The boundary mass Ψ = ρ0 / Σₗ Wₖₗ (Akinci et al. 2012) of a boundary particle inside a solid
+/// sampled as a full dp lattice (walls and obstacles are sampled ≥ h deep, see `scene.rs`), for the
+/// method's density kernel. Evaluating Akinci's sum over the sampled boundary neighbours instead
+/// (Ψ = 1.18 ρ0 dp³ on a two-layer wall) broke the dam break at a/dp = 10 (front error 237 %,
+/// measured): the walls then push harder than the fluid they stand in for.
+pub fn boundary_mass(p: &FluidParams) -> f32 {
+    let dp = p.particle_spacing as f32;
+    let h = 2.0 * dp;
+    let lat = match p.method() {
+        Method::Seed => {
+            let k = crate::kernel::SeedKernels::new(h);
+            crate::kernel::lattice_sum(dp, |r| k.poly6(r), h)
+        }
+        _ => {
+            let k = crate::kernel::CubicSpline::new(h);
+            crate::kernel::lattice_sum(dp, |r| k.w(r), h)
+        }
+    };
+    (p.rest_density * (dp as f64).powi(3) / lat) as f32
+}
+
+/// The WCSPH speed of sound: the parameter, or 10 × the scene's speed estimate.
+pub fn wcsph_c0(scene: &Scene, p: &FluidParams) -> f64 {
+    if p.wcsph_speed_of_sound > 0.0 { p.wcsph_speed_of_sound } else { 10.0 * scene.v_max_estimate(p) }
+}
+
+/// Hydrostatic initialisation for WCSPH: compresses each fluid column along gravity so that the
+/// summation density matches the Tait density of the hydrostatic pressure, keeping the lowest
+/// particles in place (PHYSICS.md: otherwise the first 0.1 s is a pressure wave).
+pub fn hydrostatic_compress(pos: &mut [Vec3], p: &FluidParams, c0: f64) {
+    let g = p.gravity_vec();
+    let gl = g.length() as f64;
+    if gl <= 0.0 || pos.is_empty() {
+        return;
+    }
+    let down = g / g.length();
+    let rho0 = p.rest_density;
+    let b = rho0 * c0 * c0 / TAIT_GAMMA as f64;
+    let dp = p.particle_spacing as f32;
+    let (cols, depths) = columns(pos, g, dp);
+    // compressed depth f(d) = ∫0^d ρ0/ρ(s) ds, ρ(s) = ρ0 (1 + ρ0 g s / B)^(1/γ)
+    let f = |d: f64| -> f64 {
+        let n = 64;
+        let ds = d / n as f64;
+        (0..n)
+            .map(|k| {
+                let s = (k as f64 + 0.5) * ds;
+                ds / (1.0 + rho0 * gl * s / b).powf(1.0 / TAIT_GAMMA as f64)
+            })
+            .sum()
+    };
+    for idx in &cols {
+        let depth = |i: usize| depths[i];
+        let top = idx.iter().map(|&i| depth(i)).fold(f64::MAX, f64::min) - dp as f64 * 0.5;
+        let bottom = idx.iter().map(|&i| depth(i)).fold(f64::MIN, f64::max);
+        let dbot = bottom - top;
+        let shift = f(dbot) - dbot;
+        for &i in idx {
+            let d = depth(i) - top;
+            let nd = f(d) - shift; // depth below the original top, bottom particle fixed
+            let delta = (nd - d) as f32;
+            pos[i] += down * delta;
+        }
+    }
+}
+
+/// Groups particles into columns along gravity: (index lists, depth of each particle along g).
+fn columns(pos: &[Vec3], g: Vec3, dp: f32) -> (Vec<Vec<usize>>, Vec<f64>) {
+    let down = g / g.length();
+    let mut cols: std::collections::BTreeMap<(i64, i64, i64), Vec<usize>> = std::collections::BTreeMap::new();
+    for (i, x) in pos.iter().enumerate() {
+        let across = *x - down * x.dot(down);
+        let key = ((across.x / dp).round() as i64, (across.y / dp).round() as i64, (across.z / dp).round() as i64);
+        cols.entry(key).or_default().push(i);
+    }
+    let depths = pos.iter().map(|x| x.dot(down) as f64).collect();
+    (cols.into_values().collect(), depths)
+}
+
+/// Starts the DFSPH pressure warm start from the hydrostatic pressure of each fluid column,
+/// κ = p/ρ = |g|·depth, so resting water is supported from the first step instead of falling
+/// until Jacobi iterations have carried the pressure down the column.
+pub fn hydrostatic_kappa(p: &mut Particles, params: &FluidParams) {
+    let g = params.gravity_vec();
+    if g.length() <= 0.0 || p.n == 0 {
+        return;
+    }
+    let dp = params.particle_spacing as f32;
+    let pos: Vec<Vec3> = p.pos[..p.n].iter().map(|x| x.truncate()).collect();
+    let (cols, depths) = columns(&pos, g, dp);
+    for idx in &cols {
+        let top = idx.iter().map(|&i| depths[i]).fold(f64::MAX, f64::min) - 0.5 * dp as f64;
+        for &i in idx {
+            p.kappa[i] = (g.length() as f64 * (depths[i] - top)) as f32;
+        }
+    }
+}

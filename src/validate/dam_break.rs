@@ -1,0 +1,152 @@
+//! The Martin & Moyce (1952) dam break: a water column of width a and height 2a
+//! (a = 0.05715 m) against the back wall of a tank 8a long, as a thin 3D slab (4 dp) between
+//! free-slip side walls. Compares the surge front Z = x_front/a against T = t√(2g/a) over the 15
+//! measured points, and the residual column height H = h/(2a) against τ = t√(g/a) for τ ≤ 5.25
+//! (before the wave reflected from the far wall returns).
+
+use super::{CaseConfig, interp, parse_table};
+use crate::scene::{Domain, FluidBlock, Scene, SceneFile};
+use crate::solver::Simulation;
+use serde::Serialize;
+
+/// Column width a (m), 2.25 in.
+pub const A: f64 = 0.05715;
+/// Slab thickness in particles.
+pub const SLAB: usize = 4;
+/// Last τ compared for the residual height.
+pub const TAU_MAX: f64 = 5.25;
+/// Fluid neighbours a particle needs to count for the front or the height (lone droplets don't).
+pub const FRONT_MIN_NEIGHBORS: u32 = 5;
+
+/// Martin & Moyce Table 2: (T, Z).
+pub fn front_table() -> Vec<(f64, f64)> {
+    parse_table(include_str!("data/martin_moyce_1952_front.csv"))
+}
+
+/// Martin & Moyce Table 6: (τ, H).
+pub fn height_table() -> Vec<(f64, f64)> {
+    parse_table(include_str!("data/martin_moyce_1952_height.csv"))
+}
+
+/// Metrics of a dam-break run (the JSON fields of `sph_bench validate dam-break --json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct DamResult {
+    /// Mean relative front error over the 15 points (%).
+    pub front_error_mean_pct: f64,
+    /// Max relative front error (%).
+    pub front_error_max_pct: f64,
+    /// Mean relative residual-height error for τ ≤ 5.25 (%).
+    pub height_error_mean_pct: f64,
+    /// Particles lost (%): exactly 0 without sinks.
+    pub mass_loss_pct: f64,
+    /// Escape-guard corrections.
+    pub escaped: u64,
+    /// Particles.
+    pub particles: usize,
+    /// Steps.
+    pub steps: u64,
+    /// NaN rollbacks.
+    pub nan_count: u64,
+    /// (T, Z_sim, Z_exp) at the measured points.
+    pub front: Vec<(f64, f64, f64)>,
+    /// Mean DFSPH density iterations per step.
+    pub mean_density_iterations: f64,
+}
+
+/// The scene at `resolution` = a/dp.
+pub fn scene(cfg: &CaseConfig) -> Scene {
+    let n = cfg.resolution.max(4);
+    let dp = A / n as f64;
+    let w = SLAB as f64 * dp;
+    let mut params = serde_yaml_ng::Mapping::new();
+    params.insert("particle_spacing".into(), dp.into());
+    for (k, v) in cfg.overrides() {
+        params.insert(k.into(), serde_yaml_ng::to_value(&v).unwrap_or_default());
+    }
+    let file = SceneFile {
+        name: format!("dam-break-{n}"),
+        domain: Domain { min: [0.0, 0.0, 0.0], max: [8.0 * A, w, 4.0 * A] },
+        capacity: None,
+        duration: Some(t_end()),
+        params,
+        fluid_blocks: vec![FluidBlock { min: [0.0, 0.0, 0.0], max: [A, w, 2.0 * A], velocity: [0.0; 3] }],
+        obstacles: vec![],
+        emitters: vec![],
+        sinks: vec![],
+    };
+    Scene::from_file(file).expect("the dam-break scene is valid by construction")
+}
+
+/// Simulated time needed: the last front point or τ = 5.25, whichever is later.
+pub fn t_end() -> f64 {
+    let g = 9.81f64;
+    let t_front = front_table().last().map_or(0.0, |p| p.0) / (2.0 * g / A).sqrt();
+    let t_height = TAU_MAX / (g / A).sqrt();
+    t_front.max(t_height) + 1e-3
+}
+
+/// Front x and residual height of the current state (m).
+pub fn front_and_height(sim: &Simulation) -> (f64, f64) {
+    let parts = sim.particles();
+    let nbr = &sim.cpu().nbr;
+    let dp = sim.params().particle_spacing;
+    let (mut xf, mut hz) = (0.0f64, 0.0f64);
+    for i in 0..parts.n {
+        if nbr[i] < FRONT_MIN_NEIGHBORS {
+            continue;
+        }
+        let x = parts.pos[i].x as f64;
+        xf = xf.max(x + 0.5 * dp);
+        if x < dp {
+            hz = hz.max(parts.pos[i].z as f64 + 0.5 * dp);
+        }
+    }
+    (xf, hz)
+}
+
+/// Runs the case.
+pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::SolverError> {
+    let mut sim = Simulation::new(scene(cfg));
+    let n0 = sim.particles().n;
+    let g = 9.81f64;
+    let mut fronts = vec![(0.0, 1.0)];
+    let mut heights = vec![(0.0, 1.0)];
+    sim.run_until(t_end(), |s, st| {
+        let (xf, hz) = front_and_height(s);
+        fronts.push((st.t * (2.0 * g / A).sqrt(), xf / A));
+        heights.push((st.t * (g / A).sqrt(), hz / (2.0 * A)));
+    })?;
+    let mut front = Vec::new();
+    let (mut esum, mut emax) = (0.0f64, 0.0f64);
+    for (t, z) in front_table() {
+        let zs = interp(&fronts, t).unwrap_or(f64::NAN);
+        let e = ((zs - z) / z).abs();
+        esum += e;
+        emax = emax.max(e);
+        front.push((t, zs, z));
+    }
+    let nf = front.len().max(1) as f64;
+    let (mut hsum, mut hn) = (0.0, 0);
+    for (tau, hexp) in height_table() {
+        if tau > TAU_MAX {
+            continue;
+        }
+        let hs = interp(&heights, tau).unwrap_or(f64::NAN);
+        hsum += ((hs - hexp) / hexp).abs();
+        hn += 1;
+    }
+    let t = &sim.totals;
+    let res = DamResult {
+        front_error_mean_pct: 100.0 * esum / nf,
+        front_error_max_pct: 100.0 * emax,
+        height_error_mean_pct: 100.0 * hsum / hn.max(1) as f64,
+        mass_loss_pct: 100.0 * (n0 as f64 - sim.particles().n as f64) / n0 as f64,
+        escaped: t.escapes as u64,
+        particles: n0,
+        steps: sim.steps(),
+        nan_count: t.rollbacks as u64,
+        front,
+        mean_density_iterations: t.density_iterations as f64 / sim.steps().max(1) as f64,
+    };
+    Ok((res, sim))
+}

@@ -1,0 +1,172 @@
+//! The hydrostatic tank: a column of height H at rest in a box with a square base (W = H).
+//! The exact pressure is p(z) = ρ0 g (H − z). Simulates 2 s and reports the slab-averaged
+//! pressure error (slabs of thickness h, the top h skipped), the density error, the residual
+//! speed over √(gH), the surface drift and the boundary corrections.
+
+use super::CaseConfig;
+use crate::scene::{Domain, FluidBlock, Scene, SceneFile};
+use crate::solver::Simulation;
+use serde::Serialize;
+
+/// Column height (m).
+pub const HEIGHT: f64 = 0.2;
+/// Simulated time (s).
+pub const DURATION: f64 = 2.0;
+
+/// Metrics of a hydrostatic run (the JSON fields of `sph_bench validate hydrostatic --json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct HydroResult {
+    /// Slab-averaged pressure error: Σ|p̄ − p_exact| / Σ p_exact over the slabs (%).
+    pub pressure_error_pct: f64,
+    /// Mean |ρ − ρ0|/ρ0 below the top h (%).
+    pub density_error_avg_pct: f64,
+    /// Max |ρ − ρ0|/ρ0 below the top h (%).
+    pub density_error_max_pct: f64,
+    /// Max speed at the end over √(gH).
+    pub residual_speed_ratio: f64,
+    /// Surface height drift (top particle + dp/2 against H) (%).
+    pub surface_drift_pct: f64,
+    /// Escape-guard corrections over the run.
+    pub boundary_corrections: u64,
+    /// NaN/Inf rollbacks over the run.
+    pub nan_count: u64,
+    /// Particles.
+    pub particles: usize,
+    /// Steps.
+    pub steps: u64,
+    /// Mean DFSPH density iterations per step.
+    pub mean_density_iterations: f64,
+}
+
+/// The scene of the case at `resolution` = H/dp.
+pub fn scene(cfg: &CaseConfig) -> Scene {
+    let n = cfg.resolution.max(2);
+    let dp = HEIGHT / n as f64;
+    let w = dp * n as f64;
+    let mut params = serde_yaml_ng::Mapping::new();
+    params.insert("particle_spacing".into(), dp.into());
+    for (k, v) in cfg.overrides() {
+        params.insert(k.into(), serde_yaml_ng::to_value(&v).unwrap_or_default());
+    }
+    let file = SceneFile {
+        name: format!("hydrostatic-{n}"),
+        domain: Domain { min: [0.0, 0.0, 0.0], max: [w, w, HEIGHT * 1.25] },
+        capacity: None,
+        duration: Some(DURATION),
+        params,
+        fluid_blocks: vec![FluidBlock { min: [0.0, 0.0, 0.0], max: [w, w, HEIGHT], velocity: [0.0; 3] }],
+        obstacles: vec![],
+        emitters: vec![],
+        sinks: vec![],
+    };
+    Scene::from_file(file).expect("the hydrostatic scene is valid by construction")
+}
+
+/// The last part of the run over which the slab pressures are time-averaged (s): the DFSPH
+/// pressure is a Lagrange multiplier that a 0.05 % tolerance leaves breathing by a uniform offset
+/// from step to step, so one instant is a noisy measurement.
+pub const AVERAGE_OVER: f64 = 0.5;
+
+/// Per-slab pressure accumulators.
+#[derive(Debug, Clone, Default)]
+struct Slabs {
+    sum_p: Vec<f64>,
+    sum_z: Vec<f64>,
+    count: Vec<u64>,
+}
+
+impl Slabs {
+    fn add(&mut self, sim: &Simulation) {
+        let dp = sim.params().particle_spacing;
+        let h = 2.0 * dp;
+        let nslabs = ((HEIGHT - h) / h).floor().max(1.0) as usize;
+        if self.count.len() != nslabs {
+            *self = Slabs { sum_p: vec![0.0; nslabs], sum_z: vec![0.0; nslabs], count: vec![0; nslabs] };
+        }
+        let parts = sim.particles();
+        let cpu = sim.cpu();
+        let u = sim.uniforms(0.0);
+        for i in 0..parts.n {
+            let z = parts.pos[i].z as f64;
+            if z < HEIGHT - h {
+                let k = ((z / h).floor().max(0.0) as usize).min(nslabs - 1);
+                self.sum_p[k] += cpu.pressure(&u, i) as f64;
+                self.sum_z[k] += z;
+                self.count[k] += 1;
+            }
+        }
+    }
+
+    /// Σ|p̄ − p_exact| / Σ p_exact (%).
+    fn error_pct(&self, rho0: f64, g: f64) -> f64 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for k in 0..self.count.len() {
+            if self.count[k] == 0 {
+                continue;
+            }
+            let pbar = self.sum_p[k] / self.count[k] as f64;
+            let zbar = self.sum_z[k] / self.count[k] as f64;
+            let exact = rho0 * g * (HEIGHT - zbar);
+            num += (pbar - exact).abs();
+            den += exact;
+        }
+        100.0 * num / den.max(1e-30)
+    }
+}
+
+/// Runs the case for `t_end` seconds.
+pub fn run(cfg: &CaseConfig, t_end: f64) -> Result<(HydroResult, Simulation), crate::solver::SolverError> {
+    let mut sim = Simulation::new(scene(cfg));
+    let mut slabs = Slabs::default();
+    let from = t_end - AVERAGE_OVER.min(0.25 * t_end);
+    sim.run_until(t_end, |s, st| {
+        if st.t >= from {
+            slabs.add(s);
+        }
+    })?;
+    let mut r = measure(&sim);
+    let p = sim.params();
+    r.pressure_error_pct = slabs.error_pct(p.rest_density, p.gravity_vec().length() as f64);
+    Ok((r, sim))
+}
+
+/// Measures the metrics on the current state (the pressure error from this instant alone).
+pub fn measure(sim: &Simulation) -> HydroResult {
+    let p = sim.params();
+    let dp = p.particle_spacing;
+    let h = 2.0 * dp;
+    let rho0 = p.rest_density;
+    let g = p.gravity_vec().length() as f64;
+    let parts = sim.particles();
+    let n = parts.n;
+    let cpu = sim.cpu();
+    let mut slabs = Slabs::default();
+    slabs.add(sim);
+    let (mut dsum, mut dmax, mut dn) = (0.0f64, 0.0f64, 0usize);
+    let mut top = f64::MIN;
+    let mut vmax = 0.0f64;
+    for i in 0..n {
+        let z = parts.pos[i].z as f64;
+        top = top.max(z);
+        vmax = vmax.max(parts.vel[i].truncate().length() as f64);
+        if z < HEIGHT - h {
+            let e = ((cpu.density[i] as f64 - rho0) / rho0).abs();
+            dsum += e;
+            dmax = dmax.max(e);
+            dn += 1;
+        }
+    }
+    let t = &sim.totals;
+    HydroResult {
+        pressure_error_pct: slabs.error_pct(rho0, g),
+        density_error_avg_pct: 100.0 * dsum / dn.max(1) as f64,
+        density_error_max_pct: 100.0 * dmax,
+        residual_speed_ratio: vmax / (g * HEIGHT).sqrt(),
+        surface_drift_pct: 100.0 * (top + 0.5 * dp - HEIGHT) / HEIGHT,
+        boundary_corrections: t.escapes as u64,
+        nan_count: t.rollbacks as u64,
+        particles: n,
+        steps: sim.steps(),
+        mean_density_iterations: t.density_iterations as f64 / sim.steps().max(1) as f64,
+    }
+}

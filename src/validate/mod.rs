@@ -1,0 +1,73 @@
+//! Validation cases shared by the tests and `sph_bench validate` (PHYSICS.md, "Validation
+//! cases"): the hydrostatic tank and the Martin & Moyce (1952) dam break. The experimental tables
+//! are compiled in from `src/validate/data/`.
+
+pub mod dam_break;
+pub mod hydrostatic;
+
+use crate::params::Method;
+use serde::Serialize;
+
+/// Common settings of a validation run.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CaseConfig {
+    /// Solver method.
+    pub solver: Method,
+    /// Resolution: H/dp (hydrostatic) or a/dp (dam break).
+    pub resolution: usize,
+    /// DFSPH density tolerance override (%), if any.
+    pub density_tol_pct: Option<f64>,
+    /// WCSPH speed of sound override (m/s), if any.
+    pub c0: Option<f64>,
+    /// Seed neighbour cap override.
+    pub seed_cap: Option<i64>,
+}
+
+impl CaseConfig {
+    /// A config with the method's defaults.
+    pub fn new(solver: Method, resolution: usize) -> Self {
+        CaseConfig { solver, resolution, density_tol_pct: None, c0: None, seed_cap: None }
+    }
+
+    /// The parameter overrides this config implies (beyond spacing and solver).
+    pub fn overrides(&self) -> Vec<(String, crate::ParamValue)> {
+        use crate::ParamValue::*;
+        let mut v = vec![("solver".to_string(), String(self.solver.name().to_string()))];
+        if let Some(t) = self.density_tol_pct {
+            v.push(("dfsph_max_density_error".into(), Double(t)));
+        }
+        if let Some(c) = self.c0 {
+            v.push(("wcsph_speed_of_sound".into(), Double(c)));
+        }
+        if let Some(c) = self.seed_cap {
+            v.push(("seed_neighbor_cap".into(), Integer(c)));
+        }
+        v
+    }
+}
+
+/// Parses a two-column CSV table with `#` comments and a header line.
+pub fn parse_table(text: &str) -> Vec<(f64, f64)> {
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .skip(1)
+        .filter_map(|l| {
+            let mut it = l.split(',').map(|s| s.trim().parse::<f64>());
+            match (it.next(), it.next()) {
+                (Some(Ok(a)), Some(Ok(b))) => Some((a, b)),
+                _ => None,
+            }
+        })
+        .collect()
+}
+
+/// Linear interpolation in a time series sorted by time.
+pub fn interp(series: &[(f64, f64)], t: f64) -> Option<f64> {
+    let k = series.partition_point(|(s, _)| *s < t);
+    if k == 0 || k >= series.len() {
+        return None;
+    }
+    let (t0, y0) = series[k - 1];
+    let (t1, y1) = series[k];
+    Some(y0 + (y1 - y0) * (t - t0) / (t1 - t0).max(1e-300))
+}
