@@ -295,6 +295,63 @@ pub struct SolveSettings {
     pub max_iters: u32,
 }
 
+/// The latest state for publishing and measuring: positions, velocities and the scalar fields of
+/// the last step (GPU: filled by one readback, double-buffered so it never stalls a step).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Frame {
+    /// Active particles.
+    pub n: usize,
+    /// Positions (m), w = 0.
+    pub pos: Vec<Vec4>,
+    /// Velocities (m/s), w = 0.
+    pub vel: Vec<Vec4>,
+    /// Particle ids.
+    pub id: Vec<u32>,
+    /// Density of the last step (kg/m³), from the positions at its start.
+    pub density: Vec<f32>,
+    /// Pressure of the last step (Pa).
+    pub pressure: Vec<f32>,
+    /// Fluid neighbour count of the last step.
+    pub nbr: Vec<u32>,
+    /// Simulated time of the frame (s).
+    pub t: f64,
+    /// Steps taken when the frame was taken.
+    pub steps: u64,
+}
+
+/// A step backend: the CPU reference (`cpu/`) or the GPU (`gpu/`). It owns the particle state;
+/// [`Simulation`] owns everything else and calls it once per step.
+pub trait Backend: Send {
+    /// "cpu" or "gpu".
+    fn name(&self) -> &'static str;
+    /// One full step (the recipe of [`Features::stages`]).
+    fn step(
+        &mut self,
+        u: &SimUniforms,
+        f: &Features,
+        solve: &SolveSettings,
+        statics: &Statics,
+        sinks: &[SinkDef],
+        candidates: &[(Vec3, Vec3)],
+    ) -> BackendReport;
+    /// Active particles.
+    fn len(&self) -> usize;
+    /// Whether no particle is active.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Keeps a copy of the persistent state (the rollback point of the NaN guard).
+    fn save(&mut self);
+    /// Returns to the state of the last [`Backend::save`].
+    fn restore_saved(&mut self);
+    /// Forgets the DFSPH warm start (after a solver switch).
+    fn clear_warm_start(&mut self);
+    /// Fills `out` with the latest state.
+    fn frame(&mut self, u: &SimUniforms, out: &mut Frame);
+    /// Replaces the persistent state.
+    fn load(&mut self, p: &Particles);
+}
+
 /// Everything fixed for the lifetime of a scene that the backends need.
 #[derive(Debug, Clone)]
 pub struct Statics {
@@ -313,7 +370,9 @@ pub struct Simulation {
     scene: Scene,
     params: FluidParams,
     statics: Statics,
-    backend: CpuSolver,
+    backend: Box<dyn Backend>,
+    frame: Frame,
+    frame_steps: Option<u64>,
     emitters: Vec<Emitter>,
     sinks: Vec<SinkDef>,
     t: f64,
@@ -334,6 +393,12 @@ const MAX_ROLLBACKS: u32 = 24;
 impl Simulation {
     /// Builds a simulation of a scene on the CPU backend.
     pub fn new(scene: Scene) -> Simulation {
+        Simulation::with_backend(scene, |statics, particles| Box::new(CpuSolver::new(statics, particles)))
+    }
+
+    /// Builds a simulation of a scene on the backend `make` returns for the statics and the
+    /// initial particles.
+    pub fn with_backend(scene: Scene, make: impl FnOnce(&Statics, Particles) -> Box<dyn Backend>) -> Simulation {
         let params = scene.params.clone();
         let (dmin, dmax) = scene.domain();
         let dp = params.particle_spacing as f32;
@@ -348,7 +413,8 @@ impl Simulation {
         }
         let mut particles = Particles::new(scene.capacity, &positions, &scene.velocities);
         hydrostatic_kappa(&mut particles, &params);
-        let backend = CpuSolver::new(&statics, particles);
+        let v0 = particles.vel[..particles.n].iter().map(|v| v.truncate().length()).fold(0.0, f32::max);
+        let backend = make(&statics, particles);
         let emitters = scene.file.emitters.iter().map(|e| Emitter::new(e.clone(), params.particle_spacing)).collect();
         let sinks = scene.file.sinks.clone();
         let mut sim = Simulation {
@@ -358,6 +424,8 @@ impl Simulation {
             params,
             statics,
             backend,
+            frame: Frame::default(),
+            frame_steps: None,
             emitters,
             sinks,
             t: 0.0,
@@ -369,10 +437,7 @@ impl Simulation {
             totals: StepStats::default(),
         };
         sim.derive_constants();
-        sim.last_v_max = sim.backend.particles().vel[..sim.backend.particles().n]
-            .iter()
-            .map(|v| v.truncate().length())
-            .fold(0.0, f32::max);
+        sim.last_v_max = v0;
         sim
     }
 
@@ -405,13 +470,29 @@ impl Simulation {
     pub fn speed_of_sound(&self) -> f64 {
         self.c0
     }
-    /// The particle state.
-    pub fn particles(&self) -> &Particles {
-        self.backend.particles()
+    /// Active particles.
+    pub fn len(&self) -> usize {
+        self.backend.len()
     }
-    /// The CPU backend (stage-level access for tests and benchmarks).
-    pub fn cpu(&self) -> &CpuSolver {
-        &self.backend
+    /// Whether no particle is active.
+    pub fn is_empty(&self) -> bool {
+        self.backend.is_empty()
+    }
+    /// The backend's name.
+    pub fn backend_name(&self) -> &'static str {
+        self.backend.name()
+    }
+    /// The latest frame (positions, velocities, density, pressure, neighbour counts), refreshed
+    /// when a step has run since the last call.
+    pub fn frame(&mut self) -> &Frame {
+        if self.frame_steps != Some(self.steps) {
+            let u = self.uniforms(0.0);
+            self.backend.frame(&u, &mut self.frame);
+            self.frame.t = self.t;
+            self.frame.steps = self.steps;
+            self.frame_steps = Some(self.steps);
+        }
+        &self.frame
     }
     /// Static geometry.
     pub fn statics(&self) -> &Statics {
@@ -535,7 +616,7 @@ impl Simulation {
             g_y: grav.y,
             g_z: grav.z,
             dt,
-            n: self.backend.particles().n as u32,
+            n: self.backend.len() as u32,
             n_boundary: self.statics.boundary.len() as u32,
             method: match method {
                 Method::Dfsph => 0,
@@ -599,7 +680,7 @@ impl Simulation {
     /// retries; gives up (with an error, state restored) after repeated failures.
     pub fn step(&mut self) -> Result<StepStats, SolverError> {
         let start = Instant::now();
-        let saved = self.backend.particles().clone();
+        self.backend.save();
         let saved_emitters = self.emitters.clone();
         let mut rollbacks = 0;
         loop {
@@ -623,7 +704,7 @@ impl Simulation {
                     density_iterations: rep.dens_iters,
                     density_error_pct: rep.dens_err * 100.0,
                     divergence_error_pct: rep.div_err * 100.0,
-                    particles: self.backend.particles().n,
+                    particles: self.backend.len(),
                     escapes: rep.escapes,
                     speed_clamps: rep.clamps,
                     emitted: rep.emitted,
@@ -632,13 +713,13 @@ impl Simulation {
                     rollbacks,
                     v_max: rep.v_max as f64,
                     wall_ms: start.elapsed().as_secs_f64() * 1e3,
-                    backend: "cpu",
+                    backend: self.backend.name(),
                 };
                 self.accumulate(&st);
                 return Ok(st);
             }
             rollbacks += 1;
-            self.backend.restore(&saved);
+            self.backend.restore_saved();
             self.emitters = saved_emitters.clone();
             self.dt_factor *= 0.5;
             self.good_steps = 0;
@@ -691,7 +772,7 @@ impl Simulation {
     }
 
     /// Steps until simulated time reaches `t_end` (or an error).
-    pub fn run_until(&mut self, t_end: f64, mut each: impl FnMut(&Simulation, &StepStats)) -> Result<(), SolverError> {
+    pub fn run_until(&mut self, t_end: f64, mut each: impl FnMut(&mut Simulation, &StepStats)) -> Result<(), SolverError> {
         while self.t < t_end - 1e-12 {
             let st = self.step()?;
             each(self, &st);
@@ -699,9 +780,10 @@ impl Simulation {
         Ok(())
     }
 
-    /// Replaces the particle state (used by the validation cases to set up special states).
-    pub fn set_particles(&mut self, p: Particles) {
-        self.backend.restore(&p);
+    /// Replaces the particle state.
+    pub fn set_particles(&mut self, p: &Particles) {
+        self.backend.load(p);
+        self.frame_steps = None;
     }
 }
 

@@ -27,7 +27,7 @@ use crate::emit::SinkDef;
 use crate::params::Method;
 use crate::particles::Particles;
 use crate::solver::{
-    BackendReport, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, Features, SimUniforms, SolveSettings, Statics,
+    Backend, BackendReport, Frame, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, Features, SimUniforms, SolveSettings, Statics,
 };
 use common::Set;
 use glam::{Vec3, Vec4};
@@ -72,6 +72,7 @@ pub struct CpuSolver {
     flags: Vec<u32>,
     remove: Vec<bool>,
     scratch: reorder::Scratch,
+    saved: Option<Particles>,
 }
 
 impl CpuSolver {
@@ -101,6 +102,7 @@ impl CpuSolver {
             bpr: vec![0.0; nb],
             flags: vec![0; cap],
             remove: vec![false; cap],
+            saved: None,
             scratch: reorder::Scratch {
                 pos: vec![Vec4::ZERO; cap],
                 vel: vec![Vec4::ZERO; cap],
@@ -117,16 +119,6 @@ impl CpuSolver {
         &self.p
     }
 
-    /// Replaces the persistent state (rollback).
-    pub fn restore(&mut self, p: &Particles) {
-        self.p.clone_from(p);
-    }
-
-    /// Forgets the DFSPH warm start (after a solver switch).
-    pub fn clear_warm_start(&mut self) {
-        self.p.kappa.fill(0.0);
-        self.p.kappa_v.fill(0.0);
-    }
 
     /// Sorted boundary particles (w = Ψ) and their cell index.
     pub fn boundary(&self) -> (&[Vec4], &[u32]) {
@@ -172,7 +164,7 @@ impl CpuSolver {
 
 
     /// One full step: the recipe of [`Features::stages`].
-    pub fn step(
+    pub fn step_impl(
         &mut self,
         u0: &SimUniforms,
         f: &Features,
@@ -406,4 +398,58 @@ pub fn grid_uniforms(g: &crate::grid::Grid, n: usize) -> SimUniforms {
     u.n_boundary = n as u32;
     u.h = g.cell;
     u
+}
+
+impl Backend for CpuSolver {
+    fn name(&self) -> &'static str {
+        "cpu"
+    }
+    fn step(
+        &mut self,
+        u: &SimUniforms,
+        f: &Features,
+        solve: &SolveSettings,
+        statics: &Statics,
+        sinks: &[SinkDef],
+        candidates: &[(Vec3, Vec3)],
+    ) -> BackendReport {
+        self.step_impl(u, f, solve, statics, sinks, candidates)
+    }
+    fn len(&self) -> usize {
+        self.p.n
+    }
+    fn save(&mut self) {
+        match &mut self.saved {
+            Some(s) => s.clone_from(&self.p),
+            None => self.saved = Some(self.p.clone()),
+        }
+    }
+    fn restore_saved(&mut self) {
+        if let Some(s) = &self.saved {
+            self.p.clone_from(s);
+        }
+    }
+    fn clear_warm_start(&mut self) {
+        self.p.kappa.fill(0.0);
+        self.p.kappa_v.fill(0.0);
+    }
+    fn frame(&mut self, u: &SimUniforms, out: &mut Frame) {
+        let n = self.p.n;
+        out.n = n;
+        out.pos.clear();
+        out.pos.extend_from_slice(&self.p.pos[..n]);
+        out.vel.clear();
+        out.vel.extend_from_slice(&self.p.vel[..n]);
+        out.id.clear();
+        out.id.extend_from_slice(&self.p.id[..n]);
+        out.density.clear();
+        out.density.extend_from_slice(&self.density[..n]);
+        out.nbr.clear();
+        out.nbr.extend_from_slice(&self.nbr[..n]);
+        out.pressure.clear();
+        out.pressure.extend((0..n).map(|i| self.pressure(u, i)));
+    }
+    fn load(&mut self, p: &Particles) {
+        self.p.clone_from(p);
+    }
 }

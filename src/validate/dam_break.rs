@@ -86,19 +86,18 @@ pub fn t_end() -> f64 {
 }
 
 /// Front x and residual height of the current state (m).
-pub fn front_and_height(sim: &Simulation) -> (f64, f64) {
-    let parts = sim.particles();
-    let nbr = &sim.cpu().nbr;
+pub fn front_and_height(sim: &mut Simulation) -> (f64, f64) {
     let dp = sim.params().particle_spacing;
+    let f = sim.frame();
     let (mut xf, mut hz) = (0.0f64, 0.0f64);
-    for i in 0..parts.n {
-        if nbr[i] < FRONT_MIN_NEIGHBORS {
+    for i in 0..f.n {
+        if f.nbr[i] < FRONT_MIN_NEIGHBORS {
             continue;
         }
-        let x = parts.pos[i].x as f64;
+        let x = f.pos[i].x as f64;
         xf = xf.max(x + 0.5 * dp);
         if x < dp {
-            hz = hz.max(parts.pos[i].z as f64 + 0.5 * dp);
+            hz = hz.max(f.pos[i].z as f64 + 0.5 * dp);
         }
     }
     (xf, hz)
@@ -107,7 +106,7 @@ pub fn front_and_height(sim: &Simulation) -> (f64, f64) {
 /// Runs the case.
 pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::SolverError> {
     let mut sim = Simulation::new(scene(cfg));
-    let n0 = sim.particles().n;
+    let n0 = sim.len();
     let g = 9.81f64;
     let mut fronts = vec![(0.0, 1.0)];
     let mut heights = vec![(0.0, 1.0)];
@@ -140,7 +139,7 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
         front_error_mean_pct: 100.0 * esum / nf,
         front_error_max_pct: 100.0 * emax,
         height_error_mean_pct: 100.0 * hsum / hn.max(1) as f64,
-        mass_loss_pct: 100.0 * (n0 as f64 - sim.particles().n as f64) / n0 as f64,
+        mass_loss_pct: 100.0 * (n0 as f64 - sim.len() as f64) / n0 as f64,
         escaped: t.escapes as u64,
         particles: n0,
         steps: sim.steps(),

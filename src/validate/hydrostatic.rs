@@ -76,21 +76,19 @@ struct Slabs {
 }
 
 impl Slabs {
-    fn add(&mut self, sim: &Simulation) {
+    fn add(&mut self, sim: &mut Simulation) {
         let dp = sim.params().particle_spacing;
         let h = 2.0 * dp;
         let nslabs = ((HEIGHT - h) / h).floor().max(1.0) as usize;
         if self.count.len() != nslabs {
             *self = Slabs { sum_p: vec![0.0; nslabs], sum_z: vec![0.0; nslabs], count: vec![0; nslabs] };
         }
-        let parts = sim.particles();
-        let cpu = sim.cpu();
-        let u = sim.uniforms(0.0);
-        for i in 0..parts.n {
-            let z = parts.pos[i].z as f64;
+        let f = sim.frame();
+        for i in 0..f.n {
+            let z = f.pos[i].z as f64;
             if z < HEIGHT - h {
                 let k = ((z / h).floor().max(0.0) as usize).min(nslabs - 1);
-                self.sum_p[k] += cpu.pressure(&u, i) as f64;
+                self.sum_p[k] += f.pressure[i] as f64;
                 self.sum_z[k] += z;
                 self.count[k] += 1;
             }
@@ -124,39 +122,40 @@ pub fn run(cfg: &CaseConfig, t_end: f64) -> Result<(HydroResult, Simulation), cr
             slabs.add(s);
         }
     })?;
-    let mut r = measure(&sim);
+    let mut r = measure(&mut sim);
     let p = sim.params();
     r.pressure_error_pct = slabs.error_pct(p.rest_density, p.gravity_vec().length() as f64);
     Ok((r, sim))
 }
 
 /// Measures the metrics on the current state (the pressure error from this instant alone).
-pub fn measure(sim: &Simulation) -> HydroResult {
+pub fn measure(sim: &mut Simulation) -> HydroResult {
     let p = sim.params();
     let dp = p.particle_spacing;
     let h = 2.0 * dp;
     let rho0 = p.rest_density;
     let g = p.gravity_vec().length() as f64;
-    let parts = sim.particles();
-    let n = parts.n;
-    let cpu = sim.cpu();
     let mut slabs = Slabs::default();
     slabs.add(sim);
+    let steps = sim.steps();
+    let totals = sim.totals.clone();
+    let f = sim.frame();
+    let n = f.n;
     let (mut dsum, mut dmax, mut dn) = (0.0f64, 0.0f64, 0usize);
     let mut top = f64::MIN;
     let mut vmax = 0.0f64;
     for i in 0..n {
-        let z = parts.pos[i].z as f64;
+        let z = f.pos[i].z as f64;
         top = top.max(z);
-        vmax = vmax.max(parts.vel[i].truncate().length() as f64);
+        vmax = vmax.max(f.vel[i].truncate().length() as f64);
         if z < HEIGHT - h {
-            let e = ((cpu.density[i] as f64 - rho0) / rho0).abs();
+            let e = ((f.density[i] as f64 - rho0) / rho0).abs();
             dsum += e;
             dmax = dmax.max(e);
             dn += 1;
         }
     }
-    let t = &sim.totals;
+    let t = &totals;
     HydroResult {
         pressure_error_pct: slabs.error_pct(rho0, g),
         density_error_avg_pct: 100.0 * dsum / dn.max(1) as f64,
@@ -166,7 +165,7 @@ pub fn measure(sim: &Simulation) -> HydroResult {
         boundary_corrections: t.escapes as u64,
         nan_count: t.rollbacks as u64,
         particles: n,
-        steps: sim.steps(),
-        mean_density_iterations: t.density_iterations as f64 / sim.steps().max(1) as f64,
+        steps,
+        mean_density_iterations: t.density_iterations as f64 / steps.max(1) as f64,
     }
 }
