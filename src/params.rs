@@ -397,6 +397,8 @@ fluid_params! {
         "Rest density rho0 of the liquid";
     viscosity: f64 = 1.0e-6, unit "m^2/s", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
         "Kinematic viscosity nu (Morris 1997 laminar term); 0 skips the viscosity pass";
+    artificial_viscosity: f64 = 0.05, unit "1", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
+        "Monaghan artificial viscosity alpha for dfsph and wcsph, added to nu as alpha h c0 / 10 (c0: the WCSPH speed of sound, derived from the scene for both); it vanishes with h; 0 = off";
     xsph: f64 = 0.0, unit "1", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
         "XSPH velocity smoothing factor epsilon; 0 = off";
     surface_tension: f64 = 0.0, unit "m^4/(kg s^2)", range ParamRange::Float { min: 0.0, max: 10.0 }, runtime true,

@@ -511,11 +511,25 @@ impl Simulation {
         &self.sinks
     }
 
+    /// The kinematic viscosity the viscosity pass uses: ν, plus (dfsph, wcsph) the artificial
+    /// viscosity α h c0 / (2(d+2)) (Monaghan 1992, written in the Morris form of PHYSICS.md).
+    /// Measured on the dam break at a/dp = 16 (DFSPH): α = 0 gives a 12.9 % front error and 272
+    /// escape corrections, α = 0.05 gives 9.7 % and 6.
+    pub fn effective_viscosity(&self) -> f64 {
+        let p = &self.params;
+        let art = if p.method() == Method::Seed {
+            0.0
+        } else {
+            p.artificial_viscosity * 2.0 * p.particle_spacing * self.c0 / 10.0
+        };
+        p.viscosity + art
+    }
+
     /// What the current scene and parameters enable.
     pub fn features(&self) -> Features {
         Features {
             method: self.params.method(),
-            viscosity: self.params.viscosity > 0.0 || self.params.xsph > 0.0,
+            viscosity: self.effective_viscosity() > 0.0 || self.params.xsph > 0.0,
             surface_tension: self.params.surface_tension > 0.0,
             emitters: !self.emitters.is_empty(),
             sinks: !self.sinks.is_empty(),
@@ -626,7 +640,7 @@ impl Simulation {
             flags: 0,
             mass: (p.rest_density * p.particle_spacing.powi(3)) as f32,
             rho0,
-            viscosity: p.viscosity as f32,
+            viscosity: self.effective_viscosity() as f32,
             xsph: p.xsph as f32,
             surface_tension: p.surface_tension as f32,
             stiffness: match method {
@@ -670,8 +684,9 @@ impl Simulation {
                 }
             }
         }
-        if p.viscosity > 0.0 {
-            dt = dt.min(0.125 * h * h / p.viscosity);
+        let nu = self.effective_viscosity();
+        if nu > 0.0 {
+            dt = dt.min(0.125 * h * h / nu);
         }
         dt.max(p.dt_min)
     }

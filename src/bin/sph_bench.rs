@@ -53,6 +53,9 @@ enum Cmd {
         /// Seed neighbour cap.
         #[arg(long)]
         seed_cap: Option<i64>,
+        /// Any other parameter, as name=value (repeatable), e.g. --set viscosity=1e-4.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
         /// Simulated time for the hydrostatic case (s).
         #[arg(long, default_value_t = hydrostatic::DURATION)]
         duration: f64,
@@ -71,7 +74,7 @@ fn main() -> Result<()> {
     env_logger_init();
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Validate { case, solver, backend, resolution, density_tol, c0, seed_cap, duration, json } => {
+        Cmd::Validate { case, solver, backend, resolution, density_tol, c0, seed_cap, set, duration, json } => {
             if backend == Backend::Gpu {
                 bail!("the GPU backend is not built yet (issue: GPU backend); use --backend cpu");
             }
@@ -80,7 +83,8 @@ fn main() -> Result<()> {
                 Case::Hydrostatic => 16,
                 Case::DamBreak => 16,
             });
-            let cfg = CaseConfig { solver: method, resolution: res, density_tol_pct: density_tol, c0, seed_cap };
+            let extra = set.iter().map(|kv| parse_set(kv)).collect::<Result<Vec<_>>>()?;
+            let cfg = CaseConfig { solver: method, resolution: res, density_tol_pct: density_tol, c0, seed_cap, extra };
             let t0 = Instant::now();
             let (value, targets, pass) = match case {
                 Case::Hydrostatic => {
@@ -142,6 +146,17 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Parses `name=value` into a parameter change (numbers, booleans, [a, b, c] arrays, strings).
+fn parse_set(kv: &str) -> Result<(String, sph_fluid::ParamValue)> {
+    let Some((k, v)) = kv.split_once('=') else { bail!("--set expects NAME=VALUE, got `{kv}`") };
+    let yaml: serde_yaml_ng::Value = serde_yaml_ng::from_str(v)?;
+    let value = sph_fluid::scene::yaml_to_param(k, &yaml)?;
+    if sph_fluid::FluidParams::spec(k).is_none() {
+        bail!("--set: unknown parameter `{k}`");
+    }
+    Ok((k.to_string(), value))
 }
 
 fn env_logger_init() {

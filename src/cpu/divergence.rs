@@ -1,8 +1,9 @@
 //! Stage `divergence`: one Jacobi iteration of the DFSPH divergence solve (predict part).
 //! Dρᵢ/Dt = Σⱼ m (vᵢ − vⱼ)·∇Wᵢⱼ + Σₖ Ψₖ vᵢ·∇Wᵢₖ (static walls); κᵛ increment = ω(Dρ/Dt)·αᵢ/dt,
 //! projected so the accumulated κᵛ stays ≥ 0 (compression only); `pr` = applied increment / ρᵢ for
-//! `pressure_accel`. Particles with fewer than [`MIN_DIVERGENCE_NEIGHBORS`] fluid neighbours (the
-//! free surface) get no divergence correction.
+//! `pressure_accel`. Particles with fewer than [`MIN_DIVERGENCE_NEIGHBORS`] neighbours, fluid and
+//! wall together (the free surface away from walls), get no divergence correction; wall neighbours
+//! count, so a thin film is stopped at a wall instead of sinking into it.
 //! Mirrors `shaders/divergence.wgsl`. Reads sets, `vel`, `density`, `alpha`, `nbr`; writes
 //! `kappa_v`, `pr`, `err` (the complementarity residual: |Dρ/Dt| where κᵛ > 0, else
 //! max(Dρ/Dt, 0), times dt/ρ0).
@@ -13,7 +14,7 @@ use crate::solver::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
 
-/// Fluid neighbours below which a particle counts as free-surface for the divergence solve.
+/// Neighbours (fluid + wall) below which a particle counts as free-surface for the divergence solve.
 pub const MIN_DIVERGENCE_NEIGHBORS: u32 = 20;
 
 /// Outputs of the stage.
@@ -52,9 +53,14 @@ pub fn divergence(
             let x = fluid.pos[i].truncate();
             let vi = vel[i].truncate();
             let mut drho = 0.0f32;
-            if nbr[i] >= MIN_DIVERGENCE_NEIGHBORS {
-                neighbors(&g, h, fluid, x, |j, d, r| drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r)));
-                neighbors(&g, h, boundary, x, |j, d, r| drho += boundary.pos[j].w * vi.dot(k.grad(d, r)));
+            neighbors(&g, h, fluid, x, |j, d, r| drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r)));
+            let mut walls = 0u32;
+            neighbors(&g, h, boundary, x, |j, d, r| {
+                drho += boundary.pos[j].w * vi.dot(k.grad(d, r));
+                walls += 1;
+            });
+            if nbr[i] + walls < MIN_DIVERGENCE_NEIGHBORS {
+                drho = 0.0;
             }
             let old = *kv;
             let new = (old + super::pressure::JACOBI_OMEGA * drho * alpha[i] / dt).max(0.0);

@@ -36,6 +36,33 @@ use rayon::prelude::*;
 /// Warm-start weight of the divergence solve (the density solve warm-starts fully).
 pub const DIVERGENCE_WARM_START: f32 = 0.5;
 
+/// Which total pressure field the walls extrapolate during a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Total {
+    /// DFSPH density solve: κ/ρ.
+    Kappa,
+    /// DFSPH divergence solve: κᵛ/ρ.
+    KappaV,
+    /// WCSPH: `pr` itself is the total p/ρ².
+    Pr,
+}
+
+/// The wall pressure of a solve: what has been applied so far and the next total.
+#[derive(Debug, Clone, Default)]
+pub struct Wall {
+    /// Total wall pressure p_k/ρ0² applied so far in this solve.
+    pub applied: Vec<f32>,
+    /// Scratch: the new total, then the change to apply.
+    pub next: Vec<f32>,
+}
+
+impl Wall {
+    /// Starts a solve: nothing applied yet.
+    pub fn begin(&mut self) {
+        self.applied.fill(0.0);
+    }
+}
+
 /// The CPU backend's state: persistent particles, the static boundary, and per-step fields.
 #[derive(Debug, Clone)]
 pub struct CpuSolver {
@@ -67,8 +94,10 @@ pub struct CpuSolver {
     pub accel: Vec<Vec4>,
     /// Surface normals.
     pub normal: Vec<Vec4>,
-    /// Wall pressure p_k/ρ0² per boundary particle (sorted boundary order).
-    pub bpr: Vec<f32>,
+    /// Wall pressure state of the current solve.
+    pub wall: Wall,
+    /// The total pressure p/ρ² of the current solve, as the walls extrapolate it.
+    pub prt: Vec<f32>,
     flags: Vec<u32>,
     remove: Vec<bool>,
     scratch: reorder::Scratch,
@@ -99,7 +128,8 @@ impl CpuSolver {
             amag: vec![0.0; cap],
             accel: vec![Vec4::ZERO; cap],
             normal: vec![Vec4::ZERO; cap],
-            bpr: vec![0.0; nb],
+            wall: Wall { applied: vec![0.0; nb], next: vec![0.0; nb] },
+            prt: vec![0.0; cap],
             flags: vec![0; cap],
             remove: vec![false; cap],
             saved: None,
@@ -153,6 +183,30 @@ impl CpuSolver {
             &mut self.scratch,
         );
         cell_range::cell_range(u, &self.cell, &mut self.cell_start);
+    }
+
+    /// `wall_pressure` then `pressure_accel`: applies `pr` (a total or a Jacobi increment) to the
+    /// velocities, with the walls contributing the change of their extrapolated total pressure
+    /// since the last application in this solve.
+    fn apply(&mut self, u: &SimUniforms, bnd: Set<'_>, total: Total, gravity: bool) {
+        let n = self.p.n;
+        let (rho, kap, kapv, pr) = (&self.density, &self.p.kappa, &self.p.kappa_v, &self.pr);
+        self.prt[..n].par_iter_mut().enumerate().for_each(|(i, t)| {
+            *t = match total {
+                Total::Kappa => kap[i] / rho[i],
+                Total::KappaV => kapv[i] / rho[i],
+                Total::Pr => pr[i],
+            }
+        });
+        let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+        wall_pressure::wall_pressure(u, fluid, bnd, &self.prt, &self.density, gravity, &mut self.wall.next);
+        let w = &mut self.wall;
+        w.applied.par_iter_mut().zip(w.next.par_iter_mut()).for_each(|(a, nx)| {
+            let delta = *nx - *a;
+            *a = *nx;
+            *nx = delta;
+        });
+        pressure_accel::pressure_accel(u, fluid, bnd, &self.pr, &self.wall.next, &mut self.p.vel, &mut self.amag);
     }
 
     /// Runs `density` (after `build_grid`).
@@ -213,7 +267,8 @@ impl CpuSolver {
                 *kv *= DIVERGENCE_WARM_START;
                 *pr = *kv / rho[i];
             });
-            apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, false, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+            self.wall.begin();
+            self.apply(&u, bnd, Total::KappaV, false);
             let mut it = 0;
             loop {
                 let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
@@ -231,7 +286,7 @@ impl CpuSolver {
                 if it >= solve.min_iters && rep.div_err <= solve.divergence_tol as f64 || it >= solve.max_iters {
                     break;
                 }
-                apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, false, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                self.apply(&u, bnd, Total::KappaV, false);
                 it += 1;
             }
             rep.div_iters = it;
@@ -256,11 +311,12 @@ impl CpuSolver {
                 let mut ku = u;
                 ku.flags = FLAG_KICK | accel_flag;
                 integrate::integrate(&ku, &statics.obstacles, &self.accel, &mut self.p.vel, &mut self.p.pos, &mut self.flags);
+                self.wall.begin();
                 if f.method == Method::Dfsph {
                     // density solve: full warm start from the last step's κ, then Jacobi iterations
                     let (rho, kap) = (&self.density, &self.p.kappa);
                     self.pr[..n].par_iter_mut().enumerate().for_each(|(i, pr)| *pr = kap[i] / rho[i]);
-                    apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, true, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                    self.apply(&u, bnd, Total::Kappa, true);
                     let mut it = 0;
                     loop {
                         let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
@@ -277,7 +333,7 @@ impl CpuSolver {
                         if it >= solve.min_iters && rep.dens_err <= solve.density_tol as f64 || it >= solve.max_iters {
                             break;
                         }
-                        apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, false, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                        self.apply(&u, bnd, Total::Kappa, true);
                         it += 1;
                     }
                     rep.dens_iters = it;
@@ -293,7 +349,7 @@ impl CpuSolver {
                         pressure::Out { kappa: &mut self.p.kappa, pr: &mut self.pr, err: &mut self.err },
                     );
                     rep.dens_err = mean(&self.err, n);
-                    apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, true, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                    self.apply(&u, bnd, Total::Pr, true);
                     rep.a_max = common::max(&self.amag[..n]);
                 }
                 let mut du = u;
@@ -338,26 +394,6 @@ impl CpuSolver {
         rep.v_max = vmax;
         rep
     }
-}
-
-/// `wall_pressure` then `pressure_accel`: applies the pressure field `pr` (a total when `total`,
-/// else a Jacobi increment) with the walls continuing it.
-#[allow(clippy::too_many_arguments)]
-fn apply(
-    u: &SimUniforms,
-    pos: &[Vec4],
-    start: &[u32],
-    bnd: Set<'_>,
-    pr: &[f32],
-    density: &[f32],
-    total: bool,
-    bpr: &mut [f32],
-    vel: &mut [Vec4],
-    amag: &mut [f32],
-) {
-    let fluid = Set { pos, start };
-    wall_pressure::wall_pressure(u, fluid, bnd, pr, density, total, bpr);
-    pressure_accel::pressure_accel(u, fluid, bnd, pr, bpr, vel, amag);
 }
 
 fn mean(err: &[f32], n: usize) -> f64 {

@@ -9,7 +9,7 @@ use crate::params::Method;
 use serde::Serialize;
 
 /// Common settings of a validation run.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct CaseConfig {
     /// Solver method.
     pub solver: Method,
@@ -21,12 +21,14 @@ pub struct CaseConfig {
     pub c0: Option<f64>,
     /// Seed neighbour cap override.
     pub seed_cap: Option<i64>,
+    /// Further parameter overrides (`name`, value).
+    pub extra: Vec<(String, crate::ParamValue)>,
 }
 
 impl CaseConfig {
     /// A config with the method's defaults.
     pub fn new(solver: Method, resolution: usize) -> Self {
-        CaseConfig { solver, resolution, density_tol_pct: None, c0: None, seed_cap: None }
+        CaseConfig { solver, resolution, density_tol_pct: None, c0: None, seed_cap: None, extra: Vec::new() }
     }
 
     /// The parameter overrides this config implies (beyond spacing and solver).
@@ -42,6 +44,7 @@ impl CaseConfig {
         if let Some(c) = self.seed_cap {
             v.push(("seed_neighbor_cap".into(), Integer(c)));
         }
+        v.extend(self.extra.iter().cloned());
         v
     }
 }
