@@ -67,8 +67,8 @@ impl Particles {
     /// Returns how many were removed.
     pub fn compact(&mut self, remove: &[bool]) -> usize {
         let mut w = 0;
-        for r in 0..self.n {
-            if !remove[r] {
+        for (r, &gone) in remove.iter().enumerate().take(self.n) {
+            if !gone {
                 if w != r {
                     self.pos[w] = self.pos[r];
                     self.vel[w] = self.vel[r];

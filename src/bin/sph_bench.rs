@@ -11,7 +11,10 @@ use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "sph_bench", about = "sph_fluid validation, benchmarks and stress runs")]
+#[command(
+    name = "sph_bench",
+    about = "sph_fluid validation, benchmarks and stress runs"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -74,17 +77,40 @@ fn main() -> Result<()> {
     env_logger_init();
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Validate { case, solver, backend, resolution, density_tol, c0, seed_cap, set, duration, json } => {
+        Cmd::Validate {
+            case,
+            solver,
+            backend,
+            resolution,
+            density_tol,
+            c0,
+            seed_cap,
+            set,
+            duration,
+            json,
+        } => {
             if backend == Backend::Gpu {
                 bail!("the GPU backend is not built yet (issue: GPU backend); use --backend cpu");
             }
-            let Some(method) = Method::parse(&solver) else { bail!("unknown solver `{solver}`: dfsph, wcsph or seed") };
+            let Some(method) = Method::parse(&solver) else {
+                bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
+            };
             let res = resolution.unwrap_or(match case {
                 Case::Hydrostatic => 16,
                 Case::DamBreak => 16,
             });
-            let extra = set.iter().map(|kv| parse_set(kv)).collect::<Result<Vec<_>>>()?;
-            let cfg = CaseConfig { solver: method, resolution: res, density_tol_pct: density_tol, c0, seed_cap, extra };
+            let extra = set
+                .iter()
+                .map(|kv| parse_set(kv))
+                .collect::<Result<Vec<_>>>()?;
+            let cfg = CaseConfig {
+                solver: method,
+                resolution: res,
+                density_tol_pct: density_tol,
+                c0,
+                seed_cap,
+                extra,
+            };
             let t0 = Instant::now();
             let (value, targets, pass) = match case {
                 Case::Hydrostatic => {
@@ -92,7 +118,11 @@ fn main() -> Result<()> {
                     let p_lim = if method == Method::Dfsph { 2.0 } else { 3.0 };
                     let targets = vec![
                         ("pressure_error_pct", r.pressure_error_pct, p_lim),
-                        ("density_error_avg_pct", r.density_error_avg_pct, if method == Method::Dfsph { 0.1 } else { 2.0 }),
+                        (
+                            "density_error_avg_pct",
+                            r.density_error_avg_pct,
+                            if method == Method::Dfsph { 0.1 } else { 2.0 },
+                        ),
                         ("boundary_corrections", r.boundary_corrections as f64, 0.0),
                         ("nan_count", r.nan_count as f64, 0.0),
                     ];
@@ -127,7 +157,11 @@ fn main() -> Result<()> {
                 }
                 println!("{obj}");
             } else {
-                println!("{name} ({}, cpu, resolution {res}): {:.1} s wall", method.name(), wall);
+                println!(
+                    "{name} ({}, cpu, resolution {res}): {:.1} s wall",
+                    method.name(),
+                    wall
+                );
                 if let Some(v) = value.as_object() {
                     for (k, x) in v {
                         if k != "front" {
@@ -136,7 +170,10 @@ fn main() -> Result<()> {
                     }
                 }
                 for (k, v, lim) in &targets {
-                    println!("  target {k:<21} {v:>10.4} <= {lim:<8} {}", if v <= lim { "PASS" } else { "FAIL" });
+                    println!(
+                        "  target {k:<21} {v:>10.4} <= {lim:<8} {}",
+                        if v <= lim { "PASS" } else { "FAIL" }
+                    );
                 }
                 println!("{}", if pass { "PASS" } else { "FAIL" });
             }
@@ -150,7 +187,9 @@ fn main() -> Result<()> {
 
 /// Parses `name=value` into a parameter change (numbers, booleans, [a, b, c] arrays, strings).
 fn parse_set(kv: &str) -> Result<(String, sph_fluid::ParamValue)> {
-    let Some((k, v)) = kv.split_once('=') else { bail!("--set expects NAME=VALUE, got `{kv}`") };
+    let Some((k, v)) = kv.split_once('=') else {
+        bail!("--set expects NAME=VALUE, got `{kv}`")
+    };
     let yaml: serde_yaml_ng::Value = serde_yaml_ng::from_str(v)?;
     let value = sph_fluid::scene::yaml_to_param(k, &yaml)?;
     if sph_fluid::FluidParams::spec(k).is_none() {

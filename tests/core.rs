@@ -1,0 +1,426 @@
+//! Core tests on the CPU reference backend: neighbour search, conservation, determinism,
+//! scene/parameter errors, emitters, the pipeline assembly and the rollback guard.
+
+use glam::{Vec3, Vec4};
+use sph_fluid::cpu::common::{Set, neighbors};
+use sph_fluid::emit::EmitterDef;
+use sph_fluid::params::ParamError;
+use sph_fluid::{FluidParams, ParamValue, Scene, SceneError, Simulation};
+
+fn tiny_dam() -> Scene {
+    Scene::from_yaml(
+        "name: tiny\ndomain: {min: [0, 0, 0], max: [0.32, 0.08, 0.24]}\nparams: {particle_spacing: 0.02}\n\
+         fluid_blocks:\n  - {min: [0, 0, 0], max: [0.12, 0.08, 0.16]}\n",
+    )
+    .expect("valid tiny scene")
+}
+
+/// A deterministic pseudo-random generator for test inputs.
+fn lcg(state: &mut u64) -> f32 {
+    *state = state
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*state >> 40) as f32) / (1u64 << 24) as f32
+}
+
+#[test]
+fn sort_and_cell_ranges_match_brute_force_neighbours() {
+    use sph_fluid::cpu::{cell_id, cell_range, reorder, sort};
+    let grid = sph_fluid::grid::Grid::covering(Vec3::ZERO, Vec3::new(0.3, 0.2, 0.25), 0.04);
+    let n = 3000;
+    let mut s = 7u64;
+    let pos: Vec<Vec4> = (0..n)
+        .map(|_| {
+            Vec4::new(
+                0.3 * lcg(&mut s),
+                0.2 * lcg(&mut s),
+                0.25 * lcg(&mut s),
+                0.0,
+            )
+        })
+        .collect();
+    let mut u = sph_fluid::cpu::grid_uniforms(&grid, n);
+    u.h = 0.04;
+    let mut cell = vec![0u32; n];
+    cell_id::cell_id(&u, &pos, &mut cell);
+    let mut counts = vec![0u32; grid.num_cells() as usize + 1];
+    let mut order = vec![0u32; n];
+    sort::sort(&u, &cell, &mut counts, &mut order);
+    // stable: cells non-decreasing, ties in index order
+    for k in 1..n {
+        let (a, b) = (order[k - 1] as usize, order[k] as usize);
+        assert!(
+            cell[a] < cell[b] || (cell[a] == cell[b] && a < b),
+            "not a stable sort at {k}"
+        );
+    }
+    let mut sorted = vec![Vec4::ZERO; n];
+    reorder::gather(&u, &order, &pos, &mut sorted);
+    let sorted_cells: Vec<u32> = order.iter().map(|&o| cell[o as usize]).collect();
+    let mut start = vec![0u32; grid.num_cells() as usize + 1];
+    cell_range::cell_range(&u, &sorted_cells, &mut start);
+    for c in 0..grid.num_cells() as usize {
+        let expected = sorted_cells.iter().filter(|&&x| (x as usize) == c).count() as u32;
+        assert_eq!(start[c + 1] - start[c], expected, "cell {c}");
+    }
+    for i in (0..n).step_by(7) {
+        let x = sorted[i].truncate();
+        let mut a = Vec::new();
+        neighbors(
+            &grid,
+            0.04,
+            Set {
+                pos: &sorted,
+                start: &start,
+            },
+            x,
+            |j, _, _| a.push(j),
+        );
+        let mut b: Vec<usize> = (0..n)
+            .filter(|&j| (sorted[j].truncate() - x).length() < 0.04)
+            .collect();
+        a.sort_unstable();
+        b.sort_unstable();
+        assert_eq!(a, b, "neighbours of {i}");
+    }
+}
+
+#[test]
+fn particle_count_and_mass_are_exact_without_emitters_or_sinks() {
+    let mut sim = Simulation::new(tiny_dam());
+    let n0 = sim.len();
+    for _ in 0..40 {
+        sim.step().expect("step");
+        assert_eq!(sim.len(), n0);
+    }
+    let f = sim.frame();
+    assert!(f.pos.iter().all(|p| p.is_finite()));
+}
+
+fn checksum(sim: &mut Simulation) -> u64 {
+    let f = sim.frame();
+    // FNV-1a over the exact bytes of positions and velocities, in id order
+    let mut idx: Vec<usize> = (0..f.n).collect();
+    idx.sort_by_key(|&i| f.id[i]);
+    let mut h = 0xcbf29ce484222325u64;
+    for i in idx {
+        for b in bytemuck::bytes_of(&f.pos[i])
+            .iter()
+            .chain(bytemuck::bytes_of(&f.vel[i]))
+        {
+            h ^= *b as u64;
+            h = h.wrapping_mul(0x100000001b3);
+        }
+    }
+    h
+}
+
+fn run_in_pool(threads: usize, steps: usize) -> u64 {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
+    pool.install(|| {
+        let mut sim = Simulation::new(tiny_dam());
+        for _ in 0..steps {
+            sim.step().expect("step");
+        }
+        checksum(&mut sim)
+    })
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let one = run_in_pool(1, 30);
+    assert_eq!(one, run_in_pool(2, 30));
+    assert_eq!(one, run_in_pool(3, 30));
+}
+
+/// Golden checksum of 30 steps of the tiny dam break (DFSPH defaults). Re-mint only when a change
+/// is meant to alter the physics, and say so in the commit.
+const GOLDEN_30_STEPS: u64 = 0xfd44_65e1_e38e_b3a4;
+
+#[test]
+fn golden_checksum_of_the_reference_solver() {
+    let got = run_in_pool(2, 30);
+    assert_eq!(
+        got, GOLDEN_30_STEPS,
+        "the CPU reference changed: got {got:#x}"
+    );
+}
+
+fn scene_err(yaml: &str) -> String {
+    match Scene::from_yaml(yaml) {
+        Ok(_) => panic!("scene should be rejected:\n{yaml}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+const DOMAIN: &str = "domain: {min: [0, 0, 0], max: [1, 1, 1]}\n";
+
+#[test]
+fn bad_scene_files_name_the_key() {
+    let e = scene_err(&format!("{DOMAIN}fluid_blokcs: []\n"));
+    assert!(e.contains("fluid_blokcs") && e.contains("line 2"), "{e}");
+    let e = scene_err(&format!(
+        "{DOMAIN}fluid_blocks:\n  - {{min: [0, 0, 0], max: [1.5, 0.5, 0.5]}}\n"
+    ));
+    assert!(
+        e.contains("fluid_blocks[0].max") && e.contains("outside the domain"),
+        "{e}"
+    );
+    let e = scene_err(&format!(
+        "{DOMAIN}fluid_blocks:\n  - {{min: [0, 0, 0], max: [0.5, 0.5, 0.5]}}\nobstacles:\n  - {{type: sphere, center: [0.2, 0.2, 0.2], radius: 0.1}}\n"
+    ));
+    assert!(e.contains("overlaps obstacles[0]"), "{e}");
+    let e = scene_err(&format!(
+        "{DOMAIN}capacity: 10\nfluid_blocks:\n  - {{min: [0, 0, 0], max: [0.2, 0.2, 0.2]}}\n"
+    ));
+    assert!(
+        e.contains("capacity") && e.contains("below the initial particle count"),
+        "{e}"
+    );
+    let e = scene_err(&format!("{DOMAIN}params: {{particle_spacing: 0}}\n"));
+    assert!(
+        e.contains("particle_spacing") && e.contains("out of range"),
+        "{e}"
+    );
+    let e = scene_err(&format!("{DOMAIN}params: {{particle_spacing: -0.01}}\n"));
+    assert!(e.contains("particle_spacing"), "{e}");
+    let e = scene_err(&format!(
+        "{DOMAIN}obstacles:\n  - {{type: cone, radius: 1}}\n"
+    ));
+    assert!(e.contains("cone"), "{e}");
+    let e = scene_err(&format!(
+        "{DOMAIN}params: {{dt_min: 0.01, dt_max: 0.001}}\n"
+    ));
+    assert!(e.contains("dt_min") && e.contains("dt_max"), "{e}");
+    assert!(matches!(
+        Scene::from_yaml("domain: [1, 2"),
+        Err(SceneError::Parse { .. })
+    ));
+}
+
+#[test]
+fn bad_parameters_are_rejected_with_name_value_and_range_and_change_nothing() {
+    let mut p = FluidParams::default();
+    let before = p.clone();
+    let e = p
+        .set("viscosity", &ParamValue::Double(f64::NAN))
+        .expect_err("NaN");
+    assert!(
+        e.to_string().contains("viscosity") && e.to_string().contains("[0, 1]"),
+        "{e}"
+    );
+    let e = p
+        .set("viscosity", &ParamValue::Double(5.0))
+        .expect_err("range");
+    assert!(
+        matches!(e, ParamError::OutOfRange { .. }) && e.to_string().contains('5'),
+        "{e}"
+    );
+    assert!(matches!(
+        p.set("viscosity", &ParamValue::String("x".into())),
+        Err(ParamError::WrongType { .. })
+    ));
+    assert!(matches!(
+        p.set("nope", &ParamValue::Bool(true)),
+        Err(ParamError::Unknown(_))
+    ));
+    assert!(matches!(
+        p.set("solver", &ParamValue::String("sph".into())),
+        Err(ParamError::OutOfRange { .. })
+    ));
+    let batch = vec![
+        ("viscosity".to_string(), ParamValue::Double(0.01)),
+        ("dt_min".to_string(), ParamValue::Double(0.5)),
+    ];
+    assert!(p.set_many(&batch, true).is_err());
+    let batch = vec![
+        ("dt_min".to_string(), ParamValue::Double(0.01)),
+        ("dt_max".to_string(), ParamValue::Double(0.001)),
+    ];
+    assert!(matches!(
+        p.set_many(&batch, true),
+        Err(ParamError::Contradiction(_))
+    ));
+    assert!(matches!(
+        p.set_many(
+            &[("particle_spacing".to_string(), ParamValue::Double(0.02))],
+            true
+        ),
+        Err(ParamError::ReadOnly(_))
+    ));
+    assert_eq!(
+        p, before,
+        "a rejected change must leave the parameters untouched"
+    );
+}
+
+fn nozzle(speed: f64) -> EmitterDef {
+    EmitterDef {
+        name: "n".into(),
+        position: [0.1, 0.1, 0.2],
+        direction: [1.0, 0.0, 0.0],
+        radius: 0.03,
+        speed,
+        start: 0.0,
+        stop: None,
+        enabled: true,
+    }
+}
+
+#[test]
+fn emitter_pauses_at_speed_zero_and_resumes() {
+    let scene = Scene::from_yaml(
+        "domain: {min: [0, 0, 0], max: [0.6, 0.2, 0.3]}\ncapacity: 4000\nparams: {particle_spacing: 0.02}\n",
+    )
+    .expect("scene");
+    let mut sim = Simulation::new(scene);
+    sim.set_emitter(nozzle(1.0)).expect("emitter");
+    for _ in 0..10 {
+        sim.step().expect("step");
+    }
+    let emitted = sim.len();
+    assert!(emitted > 0, "the nozzle emits");
+    sim.set_emitter(nozzle(0.0)).expect("pause");
+    for _ in 0..10 {
+        sim.step().expect("step");
+    }
+    assert_eq!(sim.len(), emitted, "speed 0 pauses the nozzle");
+    sim.set_emitter(nozzle(1.0)).expect("resume");
+    for _ in 0..10 {
+        sim.step().expect("step");
+    }
+    assert!(sim.len() > emitted, "raising the speed resumes it");
+    assert!(sim.remove_emitter("n"));
+    let n = sim.len();
+    sim.step().expect("step");
+    assert_eq!(sim.len(), n);
+}
+
+#[test]
+fn sinks_remove_particles_and_the_pipeline_skips_disabled_features() {
+    let mut sim = Simulation::new(tiny_dam());
+    let minimal = sim.features();
+    let stages = minimal.stages(1, 1);
+    for s in [
+        "viscosity",
+        "surface_normal",
+        "surface_tension",
+        "emit",
+        "sink",
+        "seed_forces",
+    ] {
+        assert!(
+            !stages.contains(&s) || (s == "viscosity" && minimal.viscosity),
+            "{s} in {stages:?}"
+        );
+    }
+    sim.set_params(&[
+        ("viscosity".into(), ParamValue::Double(0.0)),
+        ("artificial_viscosity".into(), ParamValue::Double(0.0)),
+    ])
+    .expect("params");
+    assert!(!sim.features().stages(1, 1).contains(&"viscosity"));
+    sim.set_sink(sph_fluid::emit::SinkDef {
+        name: "s".into(),
+        min: [0.0; 3],
+        max: [0.05, 0.08, 0.05],
+        enabled: true,
+    })
+    .expect("sink");
+    let full = sim.features().stages(1, 1);
+    assert!(full.contains(&"sink"));
+    let n0 = sim.len();
+    sim.step().expect("step");
+    assert!(sim.len() < n0, "the sink removed particles");
+}
+
+/// The real CPU backend with one fault injected: the first step's result gets a NaN velocity.
+struct NanOnce {
+    inner: sph_fluid::cpu::CpuSolver,
+    fired: bool,
+}
+
+impl sph_fluid::solver::Backend for NanOnce {
+    fn name(&self) -> &'static str {
+        "cpu"
+    }
+    fn step(
+        &mut self,
+        u: &sph_fluid::solver::SimUniforms,
+        f: &sph_fluid::solver::Features,
+        solve: &sph_fluid::solver::SolveSettings,
+        statics: &sph_fluid::solver::Statics,
+        sinks: &[sph_fluid::emit::SinkDef],
+        candidates: &[(Vec3, Vec3)],
+    ) -> sph_fluid::solver::BackendReport {
+        let mut rep = self.inner.step(u, f, solve, statics, sinks, candidates);
+        if !self.fired {
+            self.fired = true;
+            let mut p = self.inner.particles().clone();
+            p.vel[0].x = f32::NAN;
+            self.inner.load(&p);
+            rep.finite = false;
+        }
+        rep
+    }
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+    fn save(&mut self) {
+        self.inner.save()
+    }
+    fn restore_saved(&mut self) {
+        self.inner.restore_saved()
+    }
+    fn clear_warm_start(&mut self) {
+        self.inner.clear_warm_start()
+    }
+    fn frame(&mut self, u: &sph_fluid::solver::SimUniforms, out: &mut sph_fluid::solver::Frame) {
+        self.inner.frame(u, out)
+    }
+    fn load(&mut self, p: &sph_fluid::particles::Particles) {
+        self.inner.load(p)
+    }
+}
+
+#[test]
+fn a_step_that_produces_nan_is_rolled_back_with_half_the_dt() {
+    let mut reference = Simulation::new(tiny_dam());
+    let dt_ref = reference.step().expect("step").dt;
+    let mut sim = Simulation::with_backend(tiny_dam(), |statics, particles| {
+        Box::new(NanOnce {
+            inner: sph_fluid::cpu::CpuSolver::new(statics, particles),
+            fired: false,
+        })
+    });
+    let st = sim.step().expect("the guard recovers");
+    assert_eq!(st.rollbacks, 1);
+    assert!(
+        (st.dt - 0.5 * dt_ref).abs() < 1e-12,
+        "dt {} after a rollback, {} without",
+        st.dt,
+        dt_ref
+    );
+    assert!(
+        sim.frame().vel.iter().all(|v| v.is_finite()),
+        "the NaN state was discarded"
+    );
+    // a state that is already broken cannot be stepped: the error says so and nothing panics
+    let mut broken = Simulation::new(tiny_dam());
+    let mut state = Simulation::new(tiny_dam());
+    state.step().expect("step");
+    let f = state.frame().clone();
+    let mut bad = sph_fluid::particles::Particles::new(f.n, &[], &[]);
+    for i in 0..f.n {
+        bad.push(f.pos[i].truncate(), f.vel[i].truncate());
+    }
+    bad.vel[3].z = f32::INFINITY;
+    broken.set_particles(&bad);
+    assert!(matches!(
+        broken.step(),
+        Err(sph_fluid::solver::SolverError::Diverged(..))
+    ));
+}
