@@ -156,4 +156,40 @@ mod tests {
         }
         assert!(g.length() < 1e-4, "{g}");
     }
+
+    #[test]
+    fn kernels_are_non_negative_compact_and_antisymmetric() {
+        let h = 0.02;
+        let k = CubicSpline::new(h);
+        let s = SeedKernels::new(h);
+        for i in 0..=200 {
+            let r = h * 1.2 * i as f32 / 200.0;
+            assert!(k.w(r) >= 0.0 && s.poly6(r) >= 0.0 && s.visc_laplacian(r) >= 0.0);
+            if r > h {
+                assert_eq!(k.w(r), 0.0);
+                assert_eq!(s.poly6(r), 0.0);
+                assert_eq!(k.dw(r), 0.0);
+            }
+        }
+        // continuity at q = 1/2 and monotone decrease
+        let half = 0.5 * h;
+        assert!((k.w(half - 1e-7) - k.w(half + 1e-7)).abs() < 1e-2 * k.w(half));
+        let x = Vec3::new(0.3, -0.2, 0.5) * h;
+        let r = x.length();
+        assert_eq!(k.grad(x, r), -k.grad(-x, r));
+        assert_eq!(s.spiky_grad(x, r), -s.spiky_grad(-x, r));
+        // the gradient points from the neighbour to the particle's side: W falls with distance
+        assert!(k.grad(x, r).dot(x) < 0.0);
+        // numerical derivative matches dW/dr
+        for q in [0.1f32, 0.3, 0.45, 0.6, 0.9] {
+            let r = q * h;
+            let e = 1e-6;
+            let num = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
+            assert!(
+                (num - k.dw(r)).abs() < 1e-3 * k.dw(r).abs().max(1.0),
+                "q {q}: {num} vs {}",
+                k.dw(r)
+            );
+        }
+    }
 }

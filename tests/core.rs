@@ -424,3 +424,38 @@ fn a_step_that_produces_nan_is_rolled_back_with_half_the_dt() {
         Err(sph_fluid::solver::SolverError::Diverged(..))
     ));
 }
+
+#[test]
+fn every_shipped_scene_loads_and_steps() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/launch_scripts/scenes");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(dir).expect("scenes folder") {
+        let path = entry.expect("entry").path();
+        if path.extension().and_then(|e| e.to_str()) != Some("yaml") {
+            continue;
+        }
+        let scene = Scene::load(path.to_str().expect("utf-8 path"))
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(scene.capacity >= scene.positions.len());
+        let mut sim = Simulation::new(scene);
+        sim.step()
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        seen += 1;
+    }
+    assert!(seen >= 3, "dam_break, nozzle_fill and obstacles ship");
+    let embedded = Scene::default_scene();
+    assert_eq!(embedded.file.name, "dam_break");
+}
+
+#[test]
+fn the_readme_documents_every_parameter() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
+    for p in sph_fluid::params::FLUID_PARAMS {
+        assert!(
+            readme.contains(&format!("| `{}` |", p.name)),
+            "README lacks parameter `{}`",
+            p.name
+        );
+    }
+}

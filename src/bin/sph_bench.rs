@@ -34,6 +34,9 @@ enum Backend {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Print the parameter table (name, type, unit, default, range, runtime, description) as
+    /// markdown.
+    Params,
     /// Run one validation case and check it against the targets.
     Validate {
         /// The case.
@@ -77,6 +80,7 @@ fn main() -> Result<()> {
     env_logger_init();
     let cli = Cli::parse();
     match cli.cmd {
+        Cmd::Params => print!("{}", params_markdown()),
         Cmd::Validate {
             case,
             solver,
@@ -183,6 +187,26 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The parameter table as markdown (the README's copy comes from here).
+fn params_markdown() -> String {
+    let mut out = String::from(
+        "| name | type | unit | default | range | changes at runtime | description |\n|---|---|---|---|---|---|---|\n",
+    );
+    for p in sph_fluid::params::FLUID_PARAMS {
+        out.push_str(&format!(
+            "| `{}` | {:?} | {} | `{}` | {} | {} | {} |\n",
+            p.name,
+            p.kind,
+            if p.unit.is_empty() { "-" } else { p.unit },
+            p.default.replace('"', ""),
+            p.range,
+            if p.runtime { "yes" } else { "no (reset)" },
+            p.description
+        ));
+    }
+    out
 }
 
 /// Parses `name=value` into a parameter change (numbers, booleans, [a, b, c] arrays, strings).
