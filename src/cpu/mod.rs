@@ -37,6 +37,15 @@ use rayon::prelude::*;
 /// Warm-start weight of the divergence solve (the density solve warm-starts fully).
 pub const DIVERGENCE_WARM_START: f32 = 0.5;
 
+/// The two DFSPH solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Solve {
+    /// The divergence solve (velocity divergence).
+    Divergence,
+    /// The density solve (predicted density).
+    Density,
+}
+
 /// Which total pressure field the walls extrapolate during a solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Total {
@@ -234,6 +243,68 @@ impl CpuSolver {
         );
     }
 
+    /// One DFSPH solve after its warm start has been put in `pr`: applies the warm start, then
+    /// alternates the predict stage (`divergence` or `pressure`) and `pressure_accel` until the mean
+    /// error is at most the tolerance after at least the minimum iterations, or the maximum is
+    /// reached. Returns the iterations and the final mean error.
+    fn jacobi(
+        &mut self,
+        u: &SimUniforms,
+        bnd: Set<'_>,
+        which: Solve,
+        solve: &SolveSettings,
+    ) -> (u32, f64) {
+        let n = self.p.n;
+        let (total, gravity, tol) = match which {
+            Solve::Divergence => (Total::KappaV, false, solve.divergence_tol),
+            Solve::Density => (Total::Kappa, true, solve.density_tol),
+        };
+        self.wall.begin();
+        self.apply(u, bnd, total, gravity);
+        let mut it = 0;
+        loop {
+            let fluid = Set {
+                pos: &self.p.pos,
+                start: &self.cell_start,
+            };
+            match which {
+                Solve::Divergence => divergence::divergence(
+                    u,
+                    fluid,
+                    bnd,
+                    &self.p.vel,
+                    &self.density,
+                    &self.alpha,
+                    &self.nbr,
+                    divergence::Out {
+                        kappa_v: &mut self.p.kappa_v,
+                        pr: &mut self.pr,
+                        err: &mut self.err,
+                    },
+                ),
+                Solve::Density => pressure::pressure(
+                    u,
+                    fluid,
+                    bnd,
+                    &self.p.vel,
+                    &self.density,
+                    &self.alpha,
+                    pressure::Out {
+                        kappa: &mut self.p.kappa,
+                        pr: &mut self.pr,
+                        err: &mut self.err,
+                    },
+                ),
+            }
+            let err = mean(&self.err, n);
+            if it >= solve.min_iters && err <= tol as f64 || it >= solve.max_iters {
+                return (it, err);
+            }
+            self.apply(u, bnd, total, gravity);
+            it += 1;
+        }
+    }
+
     /// Runs `density` (after `build_grid`).
     pub fn compute_density(&mut self, u: &SimUniforms) {
         let fluid = Set {
@@ -318,38 +389,9 @@ impl CpuSolver {
                     *kv *= DIVERGENCE_WARM_START;
                     *pr = *kv / rho[i];
                 });
-            self.wall.begin();
-            self.apply(&u, bnd, Total::KappaV, false);
-            let mut it = 0;
-            loop {
-                let fluid = Set {
-                    pos: &self.p.pos,
-                    start: &self.cell_start,
-                };
-                divergence::divergence(
-                    &u,
-                    fluid,
-                    bnd,
-                    &self.p.vel,
-                    &self.density,
-                    &self.alpha,
-                    &self.nbr,
-                    divergence::Out {
-                        kappa_v: &mut self.p.kappa_v,
-                        pr: &mut self.pr,
-                        err: &mut self.err,
-                    },
-                );
-                rep.div_err = mean(&self.err, n);
-                if it >= solve.min_iters && rep.div_err <= solve.divergence_tol as f64
-                    || it >= solve.max_iters
-                {
-                    break;
-                }
-                self.apply(&u, bnd, Total::KappaV, false);
-                it += 1;
-            }
+            let (it, err) = self.jacobi(&u, bnd, Solve::Divergence, solve);
             rep.div_iters = it;
+            rep.div_err = err;
         }
 
         // non-pressure accelerations
@@ -399,36 +441,9 @@ impl CpuSolver {
                         .par_iter_mut()
                         .enumerate()
                         .for_each(|(i, pr)| *pr = kap[i] / rho[i]);
-                    self.apply(&u, bnd, Total::Kappa, true);
-                    let mut it = 0;
-                    loop {
-                        let fluid = Set {
-                            pos: &self.p.pos,
-                            start: &self.cell_start,
-                        };
-                        pressure::pressure(
-                            &u,
-                            fluid,
-                            bnd,
-                            &self.p.vel,
-                            &self.density,
-                            &self.alpha,
-                            pressure::Out {
-                                kappa: &mut self.p.kappa,
-                                pr: &mut self.pr,
-                                err: &mut self.err,
-                            },
-                        );
-                        rep.dens_err = mean(&self.err, n);
-                        if it >= solve.min_iters && rep.dens_err <= solve.density_tol as f64
-                            || it >= solve.max_iters
-                        {
-                            break;
-                        }
-                        self.apply(&u, bnd, Total::Kappa, true);
-                        it += 1;
-                    }
+                    let (it, err) = self.jacobi(&u, bnd, Solve::Density, solve);
                     rep.dens_iters = it;
+                    rep.dens_err = err;
                 } else {
                     let fluid = Set {
                         pos: &self.p.pos,

@@ -5,7 +5,7 @@
 //! (before the wave reflected from the far wall returns).
 
 use super::{CaseConfig, interp, parse_table};
-use crate::scene::{Domain, FluidBlock, Scene, SceneFile};
+use crate::scene::Scene;
 use crate::solver::Simulation;
 use serde::Serialize;
 
@@ -58,30 +58,13 @@ pub fn scene(cfg: &CaseConfig) -> Scene {
     let n = cfg.resolution.max(4);
     let dp = A / n as f64;
     let w = SLAB as f64 * dp;
-    let mut params = serde_yaml_ng::Mapping::new();
-    params.insert("particle_spacing".into(), dp.into());
-    for (k, v) in cfg.overrides() {
-        params.insert(k.into(), serde_yaml_ng::to_value(&v).unwrap_or_default());
-    }
-    let file = SceneFile {
-        name: format!("dam-break-{n}"),
-        domain: Domain {
-            min: [0.0, 0.0, 0.0],
-            max: [8.0 * A, w, 4.0 * A],
-        },
-        capacity: None,
-        duration: Some(t_end()),
-        params,
-        fluid_blocks: vec![FluidBlock {
-            min: [0.0, 0.0, 0.0],
-            max: [A, w, 2.0 * A],
-            velocity: [0.0; 3],
-        }],
-        obstacles: vec![],
-        emitters: vec![],
-        sinks: vec![],
-    };
-    Scene::from_file(file).expect("the dam-break scene is valid by construction")
+    cfg.scene(
+        &format!("dam-break-{n}"),
+        dp,
+        [8.0 * A, w, 4.0 * A],
+        [A, w, 2.0 * A],
+        t_end(),
+    )
 }
 
 /// Simulated time needed: the last front point or τ = 5.25, whichever is later.

@@ -4,7 +4,7 @@
 //! speed over √(gH), the surface drift and the boundary corrections.
 
 use super::CaseConfig;
-use crate::scene::{Domain, FluidBlock, Scene, SceneFile};
+use crate::scene::Scene;
 use crate::solver::Simulation;
 use serde::Serialize;
 
@@ -43,30 +43,13 @@ pub fn scene(cfg: &CaseConfig) -> Scene {
     let n = cfg.resolution.max(2);
     let dp = HEIGHT / n as f64;
     let w = dp * n as f64;
-    let mut params = serde_yaml_ng::Mapping::new();
-    params.insert("particle_spacing".into(), dp.into());
-    for (k, v) in cfg.overrides() {
-        params.insert(k.into(), serde_yaml_ng::to_value(&v).unwrap_or_default());
-    }
-    let file = SceneFile {
-        name: format!("hydrostatic-{n}"),
-        domain: Domain {
-            min: [0.0, 0.0, 0.0],
-            max: [w, w, HEIGHT * 1.25],
-        },
-        capacity: None,
-        duration: Some(DURATION),
-        params,
-        fluid_blocks: vec![FluidBlock {
-            min: [0.0, 0.0, 0.0],
-            max: [w, w, HEIGHT],
-            velocity: [0.0; 3],
-        }],
-        obstacles: vec![],
-        emitters: vec![],
-        sinks: vec![],
-    };
-    Scene::from_file(file).expect("the hydrostatic scene is valid by construction")
+    cfg.scene(
+        &format!("hydrostatic-{n}"),
+        dp,
+        [w, w, HEIGHT * 1.25],
+        [w, w, HEIGHT],
+        DURATION,
+    )
 }
 
 /// The last part of the run over which the slab pressures are time-averaged (s): the DFSPH

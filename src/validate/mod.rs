@@ -38,6 +38,43 @@ impl CaseConfig {
         }
     }
 
+    /// A closed box `[0, domain_max]` with one fluid block `[0, block_max]` at rest, at spacing `dp`,
+    /// with this config's parameter overrides.
+    pub fn scene(
+        &self,
+        name: &str,
+        dp: f64,
+        domain_max: [f64; 3],
+        block_max: [f64; 3],
+        duration: f64,
+    ) -> crate::Scene {
+        use crate::scene::{Domain, FluidBlock, SceneFile};
+        let mut params = serde_yaml_ng::Mapping::new();
+        params.insert("particle_spacing".into(), dp.into());
+        for (k, v) in self.overrides() {
+            params.insert(k.into(), serde_yaml_ng::to_value(&v).unwrap_or_default());
+        }
+        let file = SceneFile {
+            name: name.to_string(),
+            domain: Domain {
+                min: [0.0; 3],
+                max: domain_max,
+            },
+            capacity: None,
+            duration: Some(duration),
+            params,
+            fluid_blocks: vec![FluidBlock {
+                min: [0.0; 3],
+                max: block_max,
+                velocity: [0.0; 3],
+            }],
+            obstacles: vec![],
+            emitters: vec![],
+            sinks: vec![],
+        };
+        crate::Scene::from_file(file).expect("the validation scenes are valid by construction")
+    }
+
     /// The parameter overrides this config implies (beyond spacing and solver).
     pub fn overrides(&self) -> Vec<(String, crate::ParamValue)> {
         use crate::ParamValue::*;
