@@ -350,6 +350,9 @@ pub trait Backend: Send {
     fn frame(&mut self, u: &SimUniforms, out: &mut Frame);
     /// Replaces the persistent state.
     fn load(&mut self, p: &Particles);
+    /// The statics changed (the boundary mass after a switch to or from the seed's kernel);
+    /// backends that keep a copy re-upload it. The CPU backend reads them every step.
+    fn update_statics(&mut self, _statics: &Statics) {}
 }
 
 /// Everything fixed for the lifetime of a scene that the backends need.
@@ -561,8 +564,15 @@ impl Simulation {
         let before = self.params.method();
         self.params.set_many(changes, true)?;
         self.derive_constants();
-        if before != self.params.method() {
+        let after = self.params.method();
+        if before != after {
             self.backend.clear_warm_start();
+            if (before == Method::Seed) != (after == Method::Seed) {
+                // the density kernel changed: Ψ follows it
+                let psi = boundary_mass(&self.params);
+                self.statics.boundary.iter_mut().for_each(|b| b.w = psi);
+                self.backend.update_statics(&self.statics);
+            }
         }
         Ok(())
     }

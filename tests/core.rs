@@ -459,3 +459,22 @@ fn the_readme_documents_every_parameter() {
         );
     }
 }
+
+#[test]
+fn switching_the_solver_while_running_stays_finite() {
+    let mut sim = Simulation::new(tiny_dam());
+    for solver in ["seed", "wcsph", "dfsph", "seed", "dfsph"] {
+        sim.set_params(&[("solver".into(), ParamValue::String(solver.into()))])
+            .expect("switch");
+        for _ in 0..5 {
+            sim.step().unwrap_or_else(|e| panic!("{solver}: {e}"));
+        }
+        let f = sim.frame();
+        assert!(
+            f.pos.iter().chain(&f.vel).all(|v| v.is_finite()),
+            "{solver}"
+        );
+    }
+    let psi = sim.statics().boundary[0].w;
+    assert!(psi > 0.0);
+}

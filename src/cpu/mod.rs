@@ -78,8 +78,6 @@ impl Wall {
 pub struct CpuSolver {
     p: Particles,
     // static boundary, sorted by cell once
-    bpos: Vec<Vec4>,
-    bstart: Vec<u32>,
     // per-step fields (capacity-sized)
     /// Cell id per particle (sorted after `reorder`).
     pub cell: Vec<u32>,
@@ -119,13 +117,9 @@ impl CpuSolver {
     pub fn new(statics: &Statics, p: Particles) -> CpuSolver {
         let nc = statics.grid.num_cells() as usize;
         let nb = statics.boundary.len();
-        let bpos = statics.boundary.clone();
-        let bstart = statics.boundary_start.clone();
         let cap = p.capacity;
         CpuSolver {
             p,
-            bpos,
-            bstart,
             cell: vec![0; cap],
             order: vec![0; cap],
             counts: vec![0; nc + 1],
@@ -160,11 +154,6 @@ impl CpuSolver {
     /// The persistent particle state.
     pub fn particles(&self) -> &Particles {
         &self.p
-    }
-
-    /// Sorted boundary particles (w = Ψ) and their cell index.
-    pub fn boundary(&self) -> (&[Vec4], &[u32]) {
-        (&self.bpos, &self.bstart)
     }
 
     /// The pressure (Pa) of particle `i` after the last step's solve.
@@ -306,14 +295,14 @@ impl CpuSolver {
     }
 
     /// Runs `density` (after `build_grid`).
-    pub fn compute_density(&mut self, u: &SimUniforms) {
+    pub fn compute_density(&mut self, u: &SimUniforms, statics: &Statics) {
         let fluid = Set {
             pos: &self.p.pos,
             start: &self.cell_start,
         };
         let bnd = Set {
-            pos: &self.bpos,
-            start: &self.bstart,
+            pos: &statics.boundary,
+            start: &statics.boundary_start,
         };
         density::density(u, fluid, bnd, &self.p.id, &mut self.density, &mut self.nbr);
     }
@@ -330,27 +319,13 @@ impl CpuSolver {
     ) -> BackendReport {
         let mut u = *u0;
         u.n = self.p.n as u32;
-        let n = self.p.n;
-        let _ = n;
         self.build_grid(&u);
-        self.compute_density(&u);
-        let bpos = std::mem::take(&mut self.bpos);
-        let bstart = std::mem::take(&mut self.bstart);
-        let rep = self.solve(
-            &u,
-            f,
-            solve,
-            statics,
-            sinks,
-            candidates,
-            Set {
-                pos: &bpos,
-                start: &bstart,
-            },
-        );
-        self.bpos = bpos;
-        self.bstart = bstart;
-        rep
+        self.compute_density(&u, statics);
+        let bnd = Set {
+            pos: &statics.boundary,
+            start: &statics.boundary_start,
+        };
+        self.solve(&u, f, solve, statics, sinks, candidates, bnd)
     }
 
     #[allow(clippy::too_many_arguments)]
