@@ -24,6 +24,7 @@ pub mod grid;
 pub mod kernel;
 pub mod params;
 pub mod particles;
+pub mod ros;
 pub mod scene;
 pub mod solver;
 pub mod validate;

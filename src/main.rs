@@ -1,1 +1,44 @@
-fn main() {}
+//! `sph_fluid_node`: the ROS 2 node. With no arguments it simulates the embedded default scene
+//! (a dam break) and publishes it on `/fluid/particles`. See `sph_fluid_node --help` and the
+//! README's ROS section.
+
+use sph_fluid::ros::{args::Severity, logging, node};
+
+fn main() -> std::process::ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    // Logging first (stderr until the node exists), at --log-level if it parses.
+    let level = sph_fluid::ros::args::RosArgs::parse(argv.clone(), node::NODE_NAME)
+        .ok()
+        .and_then(|a| a.log_level)
+        .unwrap_or(Severity::Info);
+    logging::init(level);
+    let cfg = match node::configure(argv) {
+        Ok(c) => c,
+        Err(node::NodeError::Usage(u)) if u == node::USAGE => {
+            println!("{u}");
+            return std::process::ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("sph_fluid_node: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    if cfg.app.check {
+        println!("configuration ok: {} particles, capacity {}", cfg.scene.positions.len(), cfg.scene.capacity);
+        return std::process::ExitCode::SUCCESS;
+    }
+    let rt = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("sph_fluid_node: cannot start the runtime: {e}");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
+    match rt.block_on(node::run(cfg)) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sph_fluid_node: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

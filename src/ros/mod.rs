@@ -1,0 +1,30 @@
+//! The ROS 2 node: `sph_fluid_node` publishes the fluid as `sensor_msgs/PointCloud2`, serves its
+//! parameters with real descriptors, and takes emitters, reset and pause as services.
+//!
+//! ```text
+//! --ros-args, params files, scene ──► node::configure (no DDS yet: bad input fails here)
+//!                                        │
+//! parameter services ──► store::NodeStore (validated, atomic) ──Effect──► solver_thread (owns Simulation)
+//!                                                                            │ Snapshot (watch)
+//!               node::run timer at publish_rate ◄────────────────────────────┘
+//!                 ├─► fluid/particles (point_cloud), fluid/stats, /clock ──► record (MCAP)
+//!                 └─► /diagnostics (1 Hz)
+//! ```
+//! Modules: [`args`] (`--ros-args`, params files), [`msgs`] (serde twins of the interfaces),
+//! [`point_cloud`], [`parameters`] (the six services), [`store`] (what they serve),
+//! [`services`] (reset, pause, emitters), [`solver_thread`], [`record`] (rosbag2 MCAP),
+//! [`logging`] (`/rosout`), [`node`].
+//!
+//! The distro is Kilted (ros2-client feature `kilted`): the real peers the tests run against are
+//! the Kilted rclpy wheels, and nothing the node uses differs on the wire from Jazzy.
+
+pub mod args;
+pub mod logging;
+pub mod msgs;
+pub mod node;
+pub mod parameters;
+pub mod point_cloud;
+pub mod record;
+pub mod services;
+pub mod solver_thread;
+pub mod store;

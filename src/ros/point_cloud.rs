@@ -1,0 +1,262 @@
+//! Packing `sensor_msgs/PointCloud2` from a solver [`Frame`], with a point cap.
+//!
+//! Owns: the cloud layout (ROS.md): `height = 1`, `width = N`, little-endian, `is_dense = true`,
+//! float32 fields at packed offsets in the order asked for, `point_step = 4·fields`,
+//! `row_step = point_step·width`; and the decimation that keeps a cloud under
+//! `cloud_max_points`.
+//! Reads: a `Frame` (positions, velocities, density, pressure, ids). Writes: a `PointCloud2`
+//! (reusing a buffer).
+//!
+//! Decimation keeps the particles whose *id* is a multiple of `k = ceil(n / max_points)`, so the
+//! same particles are shown frame after frame (the solver re-sorts its arrays every step, so an
+//! index stride would flicker), then truncates to `max_points`.
+
+use crate::ros::msgs::{Header, PointCloud2, PointField};
+use crate::solver::Frame;
+
+/// Why a cloud could not be built.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum CloudError {
+    /// An empty field list.
+    #[error("a cloud needs at least one field")]
+    NoFields,
+    /// A field name that is not one of [`CLOUD_FIELDS`].
+    #[error("unknown cloud field '{0}' (one of: x, y, z, vx, vy, vz, speed, density, pressure)")]
+    UnknownField(String),
+    /// The same field twice.
+    #[error("cloud field '{0}' appears twice")]
+    DuplicateField(String),
+    /// More bytes than a PointCloud2 can describe.
+    #[error("cloud of {points} points × {fields} fields is too large for a PointCloud2")]
+    TooLarge {
+        /// Points.
+        points: usize,
+        /// Fields.
+        fields: usize,
+    },
+}
+
+/// Cloud field names the node can publish, in the parameter's vocabulary.
+pub const CLOUD_FIELDS: &[&str] = &["x", "y", "z", "vx", "vy", "vz", "speed", "density", "pressure"];
+
+/// One float32 cloud field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloudField {
+    /// Position x (m).
+    X,
+    /// Position y (m).
+    Y,
+    /// Position z (m).
+    Z,
+    /// Velocity x (m/s).
+    Vx,
+    /// Velocity y (m/s).
+    Vy,
+    /// Velocity z (m/s).
+    Vz,
+    /// |v| (m/s).
+    Speed,
+    /// Density (kg/m³).
+    Density,
+    /// Pressure (Pa).
+    Pressure,
+}
+
+impl CloudField {
+    /// Parses a field name.
+    pub fn parse(name: &str) -> Option<CloudField> {
+        Some(match name {
+            "x" => CloudField::X,
+            "y" => CloudField::Y,
+            "z" => CloudField::Z,
+            "vx" => CloudField::Vx,
+            "vy" => CloudField::Vy,
+            "vz" => CloudField::Vz,
+            "speed" => CloudField::Speed,
+            "density" => CloudField::Density,
+            "pressure" => CloudField::Pressure,
+            _ => return None,
+        })
+    }
+
+    /// The field's name in the cloud.
+    pub fn name(self) -> &'static str {
+        match self {
+            CloudField::X => "x",
+            CloudField::Y => "y",
+            CloudField::Z => "z",
+            CloudField::Vx => "vx",
+            CloudField::Vy => "vy",
+            CloudField::Vz => "vz",
+            CloudField::Speed => "speed",
+            CloudField::Density => "density",
+            CloudField::Pressure => "pressure",
+        }
+    }
+
+    fn value(self, f: &Frame, i: usize) -> f32 {
+        let at = |v: &[f32]| v.get(i).copied().unwrap_or(0.0);
+        match self {
+            CloudField::X => f.pos[i].x,
+            CloudField::Y => f.pos[i].y,
+            CloudField::Z => f.pos[i].z,
+            CloudField::Vx => f.vel[i].x,
+            CloudField::Vy => f.vel[i].y,
+            CloudField::Vz => f.vel[i].z,
+            CloudField::Speed => f.vel[i].truncate().length(),
+            CloudField::Density => at(&f.density),
+            CloudField::Pressure => at(&f.pressure),
+        }
+    }
+}
+
+/// Parses and checks a field list (non-empty, known names, no duplicates).
+pub fn parse_fields(names: &[String]) -> Result<Vec<CloudField>, CloudError> {
+    if names.is_empty() {
+        return Err(CloudError::NoFields);
+    }
+    let mut out = Vec::with_capacity(names.len());
+    for n in names {
+        let f = CloudField::parse(n).ok_or_else(|| CloudError::UnknownField(n.clone()))?;
+        if out.contains(&f) {
+            return Err(CloudError::DuplicateField(n.clone()));
+        }
+        out.push(f);
+    }
+    Ok(out)
+}
+
+/// Size in bytes of the `data` of `points` points of `fields` float32 fields.
+pub fn data_len(points: usize, fields: usize) -> usize {
+    points.saturating_mul(fields).saturating_mul(4)
+}
+
+/// The id stride that brings `n` particles to at most about `max_points` (1 = every particle;
+/// `max_points` 0 = no cap).
+pub fn decimation(n: usize, max_points: usize) -> usize {
+    if max_points == 0 || n <= max_points { 1 } else { n.div_ceil(max_points) }
+}
+
+/// The `PointField` list for `fields`, packed float32.
+pub fn point_fields(fields: &[CloudField]) -> Vec<PointField> {
+    fields
+        .iter()
+        .enumerate()
+        .map(|(k, f)| PointField {
+            name: f.name().to_string(),
+            offset: (k * 4) as u32,
+            datatype: PointField::FLOAT32,
+            count: 1,
+        })
+        .collect()
+}
+
+/// Builds the cloud of `frame`'s active particles, at most `max_points` of them (0 = all),
+/// reusing `buf`'s allocation for `data`.
+pub fn build_cloud(
+    header: Header,
+    frame: &Frame,
+    fields: &[CloudField],
+    max_points: usize,
+    mut buf: Vec<u8>,
+) -> Result<PointCloud2, CloudError> {
+    if fields.is_empty() {
+        return Err(CloudError::NoFields);
+    }
+    let n = frame.n.min(frame.pos.len()).min(frame.vel.len());
+    let k = decimation(n, max_points) as u32;
+    let cap = if max_points == 0 { n } else { max_points };
+    let stride = fields.len() * 4;
+    buf.clear();
+    buf.reserve(cap.min(n) * stride);
+    let mut width = 0usize;
+    for i in 0..n {
+        if width == cap {
+            break;
+        }
+        let id = frame.id.get(i).copied().unwrap_or(i as u32);
+        if k > 1 && id % k != 0 {
+            continue;
+        }
+        for f in fields {
+            buf.extend_from_slice(&f.value(frame, i).to_le_bytes());
+        }
+        width += 1;
+    }
+    let too_large = || CloudError::TooLarge { points: width, fields: fields.len() };
+    let point_step = u32::try_from(stride).map_err(|_| too_large())?;
+    let width_u32 = u32::try_from(width).map_err(|_| too_large())?;
+    let row_step = point_step.checked_mul(width_u32).ok_or_else(too_large)?;
+    Ok(PointCloud2 {
+        header,
+        height: 1,
+        width: width_u32,
+        fields: point_fields(fields),
+        is_bigendian: false,
+        point_step,
+        row_step,
+        data: buf,
+        is_dense: true,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec4;
+
+    fn frame(n: usize) -> Frame {
+        Frame {
+            n,
+            pos: (0..n).map(|i| Vec4::new(i as f32, 1.0, 2.0, 0.0)).collect(),
+            vel: (0..n).map(|_| Vec4::new(3.0, 4.0, 0.0, 0.0)).collect(),
+            id: (0..n as u32).rev().collect(),
+            density: vec![1000.0; n],
+            pressure: vec![5.0; n],
+            nbr: vec![0; n],
+            t: 0.0,
+            steps: 0,
+        }
+    }
+
+    fn floats(c: &PointCloud2) -> Vec<f32> {
+        c.data.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
+    }
+
+    #[test]
+    fn packs_interleaved_le() {
+        let fields = parse_fields(&["x".into(), "speed".into(), "density".into()]).expect("valid");
+        let c = build_cloud(Header::default(), &frame(2), &fields, 0, Vec::new()).expect("valid");
+        assert_eq!((c.width, c.height, c.point_step, c.row_step), (2, 1, 12, 24));
+        assert_eq!(c.fields.iter().map(|f| f.offset).collect::<Vec<_>>(), vec![0, 4, 8]);
+        assert!(c.is_dense && !c.is_bigendian);
+        assert_eq!(floats(&c), vec![0.0, 5.0, 1000.0, 1.0, 5.0, 1000.0]);
+    }
+
+    #[test]
+    fn rejects_bad_fields() {
+        assert_eq!(parse_fields(&[]), Err(CloudError::NoFields));
+        assert_eq!(parse_fields(&["w".into()]), Err(CloudError::UnknownField("w".into())));
+        assert_eq!(parse_fields(&["x".into(), "x".into()]), Err(CloudError::DuplicateField("x".into())));
+    }
+
+    #[test]
+    fn decimates_by_id_under_the_cap() {
+        assert_eq!(decimation(10, 0), 1);
+        assert_eq!(decimation(10, 10), 1);
+        assert_eq!(decimation(10, 4), 3);
+        let fields = [CloudField::X];
+        let c = build_cloud(Header::default(), &frame(10), &fields, 4, Vec::new()).expect("valid");
+        // ids are 9..0 for x = 0..9: ids 9, 6, 3, 0 are kept (x = 0, 3, 6, 9).
+        assert_eq!(floats(&c), vec![0.0, 3.0, 6.0, 9.0]);
+        assert_eq!(c.row_step as usize, c.data.len());
+        let c = build_cloud(Header::default(), &frame(10), &fields, 3, Vec::new()).expect("valid");
+        assert!(c.width <= 3);
+    }
+
+    #[test]
+    fn empty_cloud_is_valid() {
+        let c = build_cloud(Header::default(), &frame(0), &[CloudField::X], 10, Vec::new()).expect("valid");
+        assert_eq!((c.width, c.row_step, c.data.len()), (0, 0, 0));
+    }
+}

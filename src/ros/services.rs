@@ -1,0 +1,146 @@
+//! The node's own services, under its private name (ros2-client has no `~`):
+//! `<node>/reset` (std_srvs/Trigger), `<node>/pause` (std_srvs/SetBool), and the emitter
+//! services with the project's types: `<node>/set_emitter` (sph_fluid_msgs/SetEmitter),
+//! `<node>/remove_emitter` (RemoveEmitter), `<node>/list_emitters` (ListEmitters).
+//!
+//! Owns: the servers and their request loops. Reads: requests. Writes: responses; reset and
+//! pause go to the solver thread (and wait for its answer), emitter changes go through the
+//! parameter table, so `/parameter_events` and `emitters.<name>.*` stay the single truth.
+
+use std::future::Future;
+use std::sync::mpsc::Sender;
+
+use futures::StreamExt;
+use ros2_client::{Node, Server};
+
+use crate::ros::msgs::{
+    ListEmittersRequest, ListEmittersResponse, RemoveEmitterRequest, RemoveEmitterResponse, SetBoolRequest,
+    SetBoolResponse, SetEmitterRequest, SetEmitterResponse, TriggerRequest, TriggerResponse,
+};
+use crate::ros::parameters::{ParameterHandle, SetupError, create_private_server, to_wire};
+use crate::ros::solver_thread::Command;
+use crate::ros::store::{NodeStore, emitter_batch, emitter_to_msg};
+
+/// The services. Spawn [`ControlServices::serve`].
+pub struct ControlServices {
+    reset: Server<TriggerRequest, TriggerResponse>,
+    pause: Server<SetBoolRequest, SetBoolResponse>,
+    set_emitter: Server<SetEmitterRequest, SetEmitterResponse>,
+    remove_emitter: Server<RemoveEmitterRequest, RemoveEmitterResponse>,
+    list_emitters: Server<ListEmittersRequest, ListEmittersResponse>,
+    solver: Sender<Command>,
+    params: ParameterHandle<NodeStore>,
+}
+
+/// Answers every request on `server` with `handle(request).await`, one at a time.
+pub async fn serve_async<Req, Resp, F, Fut>(server: &Server<Req, Resp>, handle: F)
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+    F: Fn(Req) -> Fut,
+    Fut: Future<Output = Resp>,
+{
+    let mut requests = std::pin::pin!(server.receive_request_stream());
+    while let Some(item) = requests.next().await {
+        match item {
+            Ok((id, req)) => {
+                let resp = handle(req).await;
+                if let Err(e) = server.async_send_response(id, resp).await {
+                    log::warn!("service response failed: {e:?}");
+                }
+            }
+            Err(e) => log::warn!("service request failed: {e:?}"),
+        }
+    }
+}
+
+/// Sends a command that carries a reply and waits for the solver's answer.
+async fn ask(
+    solver: &Sender<Command>,
+    make: impl FnOnce(crate::ros::solver_thread::Reply) -> Command,
+) -> Result<String, String> {
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    solver.send(make(tx)).map_err(|_| "the solver thread has stopped".to_string())?;
+    rx.await.map_err(|_| "the solver thread dropped the request".to_string())?
+}
+
+impl ControlServices {
+    /// Creates the servers.
+    pub fn new(
+        node: &mut Node,
+        solver: Sender<Command>,
+        params: ParameterHandle<NodeStore>,
+    ) -> Result<Self, SetupError> {
+        Ok(ControlServices {
+            reset: create_private_server(node, "reset", "std_srvs", "Trigger")?,
+            pause: create_private_server(node, "pause", "std_srvs", "SetBool")?,
+            set_emitter: create_private_server(node, "set_emitter", "sph_fluid_msgs", "SetEmitter")?,
+            remove_emitter: create_private_server(node, "remove_emitter", "sph_fluid_msgs", "RemoveEmitter")?,
+            list_emitters: create_private_server(node, "list_emitters", "sph_fluid_msgs", "ListEmitters")?,
+            solver,
+            params,
+        })
+    }
+
+    /// Serves all until the node is dropped.
+    pub async fn serve(self) {
+        let solver = &self.solver;
+        let params = &self.params;
+        let reset = serve_async(&self.reset, |_req: TriggerRequest| async move {
+            let r = ask(solver, Command::Reset).await;
+            if r.is_ok() {
+                // The solver is back at the scene's emitters and sinks; so are the parameters.
+                params.update(|s| s.reset_dynamic());
+            }
+            match r {
+                Ok(message) => TriggerResponse { success: true, message },
+                Err(message) => TriggerResponse { success: false, message },
+            }
+        });
+        let pause = serve_async(&self.pause, |req: SetBoolRequest| async move {
+            match ask(solver, |r| Command::Pause(req.data, r)).await {
+                Ok(message) => SetBoolResponse { success: true, message },
+                Err(message) => SetBoolResponse { success: false, message },
+            }
+        });
+        let set_emitter = serve_async(&self.set_emitter, |req: SetEmitterRequest| async move {
+            let names = params.with_store(NodeStore::emitter_names);
+            let existed = names.contains(&req.emitter.name);
+            let r = if crate::ros::store::valid_name(&req.emitter.name) {
+                params.set(&emitter_batch(&names, &req.emitter))
+            } else {
+                Err(format!(
+                    "emitter name '{}' must be a parameter name token ([A-Za-z_][A-Za-z0-9_]*)",
+                    req.emitter.name
+                ))
+            };
+            match r {
+                Ok(()) => {
+                    let verb = if existed { "updated" } else { "created" };
+                    log::info!("emitter {} {verb} through set_emitter", req.emitter.name);
+                    SetEmitterResponse { success: true, message: format!("emitter '{}' {verb}", req.emitter.name) }
+                }
+                Err(message) => SetEmitterResponse { success: false, message },
+            }
+        });
+        let remove_emitter = serve_async(&self.remove_emitter, |req: RemoveEmitterRequest| async move {
+            let names = params.with_store(NodeStore::emitter_names);
+            if !names.contains(&req.name) {
+                return SetEmitterResponse { success: false, message: format!("no emitter named '{}'", req.name) };
+            }
+            let rest: Vec<String> = names.into_iter().filter(|n| n != &req.name).collect();
+            let p = crate::ros::msgs::Parameter {
+                name: "emitters".into(),
+                value: to_wire(&crate::params::ParamValue::StringArray(rest)),
+            };
+            match params.set(&[p]) {
+                Ok(()) => SetEmitterResponse { success: true, message: format!("emitter '{}' removed", req.name) },
+                Err(message) => SetEmitterResponse { success: false, message },
+            }
+        });
+        let list_emitters = serve_async(&self.list_emitters, |_req: ListEmittersRequest| async move {
+            ListEmittersResponse { emitters: params.with_store(|s| s.emitters().iter().map(emitter_to_msg).collect()) }
+        });
+        futures::join!(reset, pause, set_emitter, remove_emitter, list_emitters);
+    }
+}

@@ -1,0 +1,398 @@
+//! The solver loop on its own thread: it owns the [`Simulation`], takes validated changes over a
+//! channel between steps, advances simulated time at `time_scale` × wall time, and hands out
+//! [`Snapshot`]s (frame + statistics) through a watch channel at the publish rate.
+//!
+//! Owns: the pacing. Each frame period it steps until simulated time has advanced by
+//! `time_scale × period` or the period's wall time is spent, whichever comes first (at least one
+//! step). When it runs out of wall time the debt is dropped, not carried: the snapshot then says
+//! `keeping_up = false` and the achieved `realtime_factor`, so nobody is told the fluid runs in
+//! real time when it does not. If the solver diverges it pauses itself and reports why.
+//! Reads: [`Command`]s. Writes: snapshots. Never touches DDS.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError};
+use std::time::{Duration, Instant};
+
+use crate::ros::store::Effect;
+use crate::solver::{Frame, Simulation, StepStats};
+
+/// A reply to a control command: Ok(message) or Err(reason).
+pub type Reply = tokio::sync::oneshot::Sender<Result<String, String>>;
+
+/// What the node asks of the solver thread.
+#[derive(Debug)]
+pub enum Command {
+    /// Validated parameter effects, applied between steps.
+    Apply(Vec<Effect>),
+    /// Back to the scene's initial state.
+    Reset(Reply),
+    /// Pause (true) or resume (false) simulated time.
+    Pause(bool, Reply),
+    /// End the thread.
+    Stop,
+}
+
+/// The latest state, as the publisher sees it.
+#[derive(Debug, Clone, Default)]
+pub struct Snapshot {
+    /// Positions, velocities, scalars of the active particles.
+    pub frame: Frame,
+    /// The last step's statistics (zero before the first step).
+    pub last: StepStats,
+    /// Particles emitted since start or reset.
+    pub emitted: u64,
+    /// Particles removed by sinks since start or reset.
+    pub sunk: u64,
+    /// Particle capacity.
+    pub capacity: usize,
+    /// Requested simulated seconds per wall second.
+    pub time_scale: f64,
+    /// Achieved simulated seconds per wall second over the last frame period.
+    pub realtime_factor: f64,
+    /// Whether the last period reached `time_scale`.
+    pub keeping_up: bool,
+    /// Paused (by the service, or after a divergence).
+    pub paused: bool,
+    /// Why the solver stopped itself, if it did.
+    pub failure: Option<String>,
+    /// Solver method name.
+    pub solver: String,
+    /// Kinematic viscosity in use (m²/s).
+    pub viscosity: f64,
+    /// Backend name.
+    pub backend: &'static str,
+}
+
+/// Pacing settings the node can change.
+#[derive(Debug, Clone, Copy)]
+pub struct Pacing {
+    /// Snapshot rate (Hz): the publish rate.
+    pub rate_hz: f64,
+}
+
+struct Loop {
+    sim: Simulation,
+    rx: Receiver<Command>,
+    tx: tokio::sync::watch::Sender<Arc<Snapshot>>,
+    period: Duration,
+    paused: bool,
+    failure: Option<String>,
+    last: StepStats,
+    realtime_factor: f64,
+    keeping_up: bool,
+}
+
+impl Loop {
+    /// Handles one command; false means stop.
+    fn handle(&mut self, c: Command) -> bool {
+        match c {
+            Command::Apply(effects) => {
+                for e in effects {
+                    self.apply(e);
+                }
+            }
+            Command::Reset(reply) => {
+                let before = (self.sim.steps(), self.sim.len());
+                let r = self.sim.reset().map_err(|e| e.to_string()).map(|()| {
+                    self.failure = None;
+                    self.last = StepStats::default();
+                    format!(
+                        "reset after {} steps: {} particles back to the scene's {}",
+                        before.0,
+                        before.1,
+                        self.sim.len()
+                    )
+                });
+                match &r {
+                    Ok(m) => log::info!("{m}"),
+                    Err(e) => log::warn!("reset failed: {e}"),
+                }
+                self.publish();
+                let _ = reply.send(r);
+            }
+            Command::Pause(p, reply) => {
+                let msg = if self.failure.is_some() && !p {
+                    Err(format!("cannot resume: {} (call reset)", self.failure.as_deref().unwrap_or_default()))
+                } else if p == self.paused {
+                    Ok(format!("already {}", if p { "paused" } else { "running" }))
+                } else {
+                    self.paused = p;
+                    log::info!("pause = {p} at t = {:.4} s", self.sim.time());
+                    Ok(if p { "paused" } else { "resumed" }.to_string())
+                };
+                self.publish();
+                let _ = reply.send(msg);
+            }
+            Command::Stop => return false,
+        }
+        true
+    }
+
+    fn apply(&mut self, e: Effect) {
+        let r = match e {
+            Effect::Fluid(changes) => self.sim.set_params(&changes).map_err(|e| e.to_string()),
+            Effect::SetEmitter(def) => self.sim.set_emitter(def).map_err(|e| e.to_string()),
+            Effect::RemoveEmitter(name) => {
+                self.sim.remove_emitter(&name);
+                Ok(())
+            }
+            Effect::SetSink(def) => self.sim.set_sink(def).map_err(|e| e.to_string()),
+            Effect::RemoveSink(name) => {
+                self.sim.remove_sink(&name);
+                Ok(())
+            }
+            Effect::Node(name, value) => {
+                if name == "publish_rate"
+                    && let crate::params::ParamValue::Double(hz) = value
+                {
+                    self.period = period(hz);
+                }
+                Ok(())
+            }
+        };
+        if let Err(e) = r {
+            // The node validated the change against the same rules; this is a bug, say so.
+            log::error!("the solver refused a change the node had accepted: {e}");
+        }
+    }
+
+    fn publish(&mut self) {
+        let p = self.sim.params();
+        let (solver, viscosity, time_scale) = (p.solver.clone(), p.viscosity, p.time_scale);
+        let snap = Snapshot {
+            frame: self.sim.frame().clone(),
+            last: self.last.clone(),
+            emitted: u64::from(self.sim.totals.emitted),
+            sunk: u64::from(self.sim.totals.sunk),
+            capacity: self.sim.scene().capacity,
+            time_scale,
+            realtime_factor: if self.paused { 0.0 } else { self.realtime_factor },
+            keeping_up: self.keeping_up || self.paused,
+            paused: self.paused,
+            failure: self.failure.clone(),
+            solver,
+            viscosity,
+            backend: self.sim.backend_name(),
+        };
+        self.tx.send_replace(Arc::new(snap));
+    }
+
+    /// Drains pending commands; false means stop.
+    fn drain(&mut self) -> bool {
+        loop {
+            match self.rx.try_recv() {
+                Ok(c) => {
+                    if !self.handle(c) {
+                        return false;
+                    }
+                }
+                Err(TryRecvError::Empty) => return true,
+                Err(TryRecvError::Disconnected) => return false,
+            }
+        }
+    }
+
+    /// Waits for a command until `deadline`; false means stop.
+    fn wait_until(&mut self, deadline: Instant) -> bool {
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                return true;
+            }
+            match self.rx.recv_timeout(deadline - now) {
+                Ok(c) => {
+                    if !self.handle(c) {
+                        return false;
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => return true,
+                Err(RecvTimeoutError::Disconnected) => return false,
+            }
+        }
+    }
+
+    fn run(&mut self) {
+        self.publish();
+        let mut frame_start = Instant::now();
+        loop {
+            if !self.drain() {
+                return;
+            }
+            let deadline = frame_start + self.period;
+            if self.paused {
+                if !self.wait_until(deadline) {
+                    return;
+                }
+            } else {
+                let mut t0 = self.sim.time();
+                let want = self.sim.params().time_scale * self.period.as_secs_f64();
+                let mut reached = false;
+                loop {
+                    match self.sim.step() {
+                        Ok(st) => self.last = st,
+                        Err(e) => {
+                            let msg = format!("solver stopped at t = {:.4} s: {e}", self.sim.time());
+                            log::error!("{msg}; paused until reset");
+                            self.failure = Some(msg);
+                            self.paused = true;
+                            break;
+                        }
+                    }
+                    if !self.drain() {
+                        return;
+                    }
+                    if self.sim.time() < t0 {
+                        // A reset went through: pace from the new start.
+                        t0 = self.sim.time();
+                    }
+                    if self.sim.time() - t0 >= want - 1e-12 {
+                        reached = true;
+                        break;
+                    }
+                    if self.paused || Instant::now() >= deadline {
+                        break;
+                    }
+                }
+                let advanced = self.sim.time() - t0;
+                // Ahead of wall time: wait out the period (commands still get through).
+                if reached && !self.wait_until(deadline) {
+                    return;
+                }
+                let wall = frame_start.elapsed().as_secs_f64().max(1e-9);
+                self.realtime_factor = advanced / wall;
+                self.keeping_up = reached;
+            }
+            self.publish();
+            let now = Instant::now();
+            frame_start =
+                if now.duration_since(frame_start) > 2 * self.period { now } else { frame_start + self.period };
+            if frame_start > now + self.period {
+                frame_start = now;
+            }
+        }
+    }
+}
+
+fn period(hz: f64) -> Duration {
+    Duration::from_secs_f64(1.0 / hz.clamp(0.1, 1000.0))
+}
+
+/// Handle of the running solver thread.
+pub struct SolverThread {
+    /// Commands in.
+    pub commands: std::sync::mpsc::Sender<Command>,
+    /// Snapshots out.
+    pub snapshots: tokio::sync::watch::Receiver<Arc<Snapshot>>,
+    join: Option<std::thread::JoinHandle<()>>,
+}
+
+impl SolverThread {
+    /// Starts the thread on `sim`, with a rayon pool of `threads` workers for the CPU stages.
+    pub fn spawn(sim: Simulation, pacing: Pacing, threads: usize) -> std::io::Result<SolverThread> {
+        let (ctx, rx) = std::sync::mpsc::channel();
+        let (tx, snapshots) = tokio::sync::watch::channel(Arc::new(Snapshot::default()));
+        let join = std::thread::Builder::new().name("sph-solver".into()).spawn(move || {
+            let mut lp = Loop {
+                sim,
+                rx,
+                tx,
+                period: period(pacing.rate_hz),
+                paused: false,
+                failure: None,
+                last: StepStats::default(),
+                realtime_factor: 0.0,
+                keeping_up: true,
+            };
+            match rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.max(1))
+                .thread_name(|i| format!("sph-cpu-{i}"))
+                .build()
+            {
+                Ok(pool) => pool.install(|| lp.run()),
+                Err(e) => {
+                    log::warn!("cannot build a {threads}-thread pool ({e}); using the global one");
+                    lp.run();
+                }
+            }
+        })?;
+        Ok(SolverThread { commands: ctx, snapshots, join: Some(join) })
+    }
+
+    /// Stops the thread and waits for it.
+    pub fn stop(mut self) {
+        let _ = self.commands.send(Command::Stop);
+        if let Some(j) = self.join.take()
+            && j.join().is_err()
+        {
+            log::error!("the solver thread panicked");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+
+    const TINY: &str = "
+name: tiny
+domain: {min: [0, 0, 0], max: [0.2, 0.2, 0.2]}
+params: {particle_spacing: 0.02}
+fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
+";
+
+    fn tiny() -> Simulation {
+        Simulation::new(Scene::from_yaml(TINY).expect("valid scene"))
+    }
+
+    fn wait_for(
+        rx: &mut tokio::sync::watch::Receiver<Arc<Snapshot>>,
+        pred: impl Fn(&Snapshot) -> bool,
+    ) -> Arc<Snapshot> {
+        let end = Instant::now() + Duration::from_secs(20);
+        loop {
+            let s = rx.borrow_and_update().clone();
+            if pred(&s) {
+                return s;
+            }
+            assert!(Instant::now() < end, "timed out; last snapshot t = {}", s.frame.t);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    fn ask(t: &SolverThread, make: impl FnOnce(Reply) -> Command) -> Result<String, String> {
+        let (tx, rx) = tokio::sync::oneshot::channel();
+        t.commands.send(make(tx)).expect("thread alive");
+        rx.blocking_recv().expect("reply")
+    }
+
+    #[test]
+    fn advances_pauses_resets_and_applies() {
+        let mut t = SolverThread::spawn(tiny(), Pacing { rate_hz: 50.0 }, 1).expect("spawn");
+        let mut rx = t.snapshots.clone();
+        let s = wait_for(&mut rx, |s| s.frame.t > 0.05);
+        assert!(s.frame.n > 0 && s.last.steps > 0);
+        // pause freezes simulated time
+        assert_eq!(ask(&t, |r| Command::Pause(true, r)), Ok("paused".into()));
+        let t_paused = wait_for(&mut rx, |s| s.paused).frame.t;
+        std::thread::sleep(Duration::from_millis(200));
+        assert_eq!(rx.borrow().frame.t, t_paused);
+        assert_eq!(ask(&t, |r| Command::Pause(true, r)), Ok("already paused".into()));
+        assert_eq!(ask(&t, |r| Command::Pause(false, r)), Ok("resumed".into()));
+        wait_for(&mut rx, |s| s.frame.t > t_paused);
+        // a change reaches the solver between steps
+        t.commands
+            .send(Command::Apply(vec![Effect::Fluid(vec![(
+                "viscosity".into(),
+                crate::params::ParamValue::Double(1e-3),
+            )])]))
+            .expect("alive");
+        wait_for(&mut rx, |s| s.viscosity == 1e-3);
+        // reset goes back to t = 0
+        let r = ask(&t, Command::Reset);
+        assert!(r.as_deref().is_ok_and(|m| m.starts_with("reset after")), "{r:?}");
+        let s = rx.borrow().clone();
+        assert!(s.frame.t < 0.05, "t after reset = {}", s.frame.t);
+        t.stop();
+    }
+}
