@@ -46,12 +46,19 @@ impl log::Log for RosLogger {
         if !self.enabled(r.metadata()) {
             return;
         }
-        // RustDDS and ros2-client log through `log` too; keep their chatter off /rosout.
+        // RustDDS and ros2-client log through `log` too: keep them off /rosout, and on stderr
+        // show only their errors (their warnings are per-datagram chatter) unless at debug.
         let ours = r.target().starts_with("sph_fluid");
-        if !ours && r.level() > log::Level::Warn {
-            return;
-        }
         let msg = r.args().to_string();
+        if !ours {
+            let floor = if log::max_level() >= log::LevelFilter::Debug { log::Level::Warn } else { log::Level::Error };
+            // ros2-client declares its own `/clock` as builtin_interfaces/Time beside ours (the
+            // real rosgraph_msgs/Clock); RustDDS then reports the mismatch. Known and harmless.
+            // "Cannot remove Writer/Reader" is RustDDS tearing down after its event loop at exit.
+            if r.level() > floor || msg.contains("Inconsistent topic update") || msg.starts_with("Cannot remove ") {
+                return;
+            }
+        }
         let name = self.target.get().map_or("sph_fluid", |(_, n)| n.as_str());
         eprintln!("[{}] [{name}]: {msg}", r.level());
         if !ours {

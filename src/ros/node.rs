@@ -20,7 +20,7 @@ use std::time::Duration;
 use futures::StreamExt;
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile, Subscription,
-    dds::rustdds::{DomainParticipantBuilder, TopicDescription},
+    dds::rustdds::{DomainParticipantBuilder},
     qos::{Durability, History, WhenFull},
 };
 use tokio::time::MissedTickBehavior;
@@ -464,8 +464,10 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
             .history(History::KeepLast { depth: settings.qos_depth.clamp(1, 1000) });
         if settings.best_effort { q.reliability_best_effort() } else { q.reliability_reliable(WhenFull::DEFAULT) }
     };
-    let cloud_name = ros.remap("fluid/particles", &ns).to_string();
-    let stats_name = ros.remap("fluid/stats", &ns).to_string();
+    // Resolved here, absolute: ros2-client 0.12.1 resolves a relative name under the root
+    // namespace to `//name`, which no ROS peer matches.
+    let cloud_name = crate::ros::args::resolve(ros.remap("fluid/particles", &ns), &ns);
+    let stats_name = crate::ros::args::resolve(ros.remap("fluid/stats", &ns), &ns);
     let cloud_topic = node
         .create_topic(&topic_name(&cloud_name)?, MessageTypeName::new("sensor_msgs", "PointCloud2"), &cloud_qos)
         .map_err(dds("cloud topic"))?;
@@ -478,7 +480,7 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
         .create_topic(&topic_name(&stats_name)?, MessageTypeName::new("sph_fluid_msgs", "FluidStats"), &stats_qos)
         .map_err(dds("stats topic"))?;
     let stats_pub = node.create_publisher::<FluidStats>(&stats_topic, None).map_err(dds("stats publisher"))?;
-    let diag_name = ros.remap("/diagnostics", &ns).to_string();
+    let diag_name = crate::ros::args::resolve(ros.remap("/diagnostics", &ns), &ns);
     let diag_topic = node
         .create_topic(&topic_name(&diag_name)?, MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"), &stats_qos)
         .map_err(dds("diagnostics topic"))?;
@@ -540,23 +542,23 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
     } else {
         let r = Recorder::create(
             std::path::Path::new(&settings.record),
-            cloud_topic.name().as_str(),
-            stats_topic.name().as_str(),
+            &cloud_name,
+            &stats_name,
             !settings.best_effort,
             settings.qos_depth,
         )?;
-        log::info!("recording {} and {} to {}", cloud_topic.name(), stats_topic.name(), settings.record);
+        log::info!("recording {cloud_name} and {stats_name} to {}", settings.record);
         Some(r)
     };
 
     log::info!(
         "{fqn} up: scene '{scene_name}' ({n0} particles, capacity {cap}), {threads} solver thread(s), \
          clouds on {} at {} Hz (at most {} points of {:?}), stats on {}, domain {domain}{}",
-        cloud_topic.name(),
+        cloud_name,
         settings.publish_rate,
         settings.cloud_max_points,
         settings.cloud_fields,
-        stats_topic.name(),
+        stats_name,
         if range.loopback_only() { ", loopback only" } else { "" }
     );
     log::debug!("debug logging enabled");

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Build the sph_fluid_msgs interface package (interop/sph_fluid_msgs) with ament_cmake +
-# rosidl from the PyPI ROS wheels in $VENV, install it under $OUT. Idempotent: rebuilds only when
-# a source file is newer than the install stamp. Prints the env to use it.
-#   VENV=/work/scratch/ros-venv OUT=target/sph_fluid_msgs interop/build_msgs.sh
+# Build the sph_fluid_msgs interface package (msg/) with ament_cmake + rosidl from the PyPI ROS
+# wheels in $VENV, install it under $OUT. Idempotent: rebuilds only when a source file is newer
+# than the install stamp. Prints the env to use it.
+#   [VENV=target/ros-venv] [OUT=target/sph_fluid_msgs] tests/interop/build_msgs.sh
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-VENV="${VENV:-/work/scratch/ros-venv}"
-OUT="${OUT:-$HERE/../target/sph_fluid_msgs}"
-SRC="${SRC:-$HERE/sph_fluid_msgs}"
+ROOT="$(cd "$HERE/../.." && pwd)"
+VENV="${VENV:-$ROOT/target/ros-venv}"
+OUT="${OUT:-$ROOT/target/sph_fluid_msgs}"
+SRC="${SRC:-$ROOT/msg}"
 mkdir -p "$OUT"; OUT="$(cd "$OUT" && pwd)"
 stamp="$OUT/install/.stamp"
 if [[ -f "$stamp" ]] && [[ -z "$(find "$SRC" -newer "$stamp" -type f)" ]]; then

@@ -1,19 +1,21 @@
-"""Helpers shared by the interop scripts (rclpy peers of the Rust node).
+"""Helpers shared by the interop scripts (real rclpy peers of the Rust node).
 
-Every script runs inside the private network namespace set up by interop/run.sh, with
-RMW_IMPLEMENTATION=rmw_fastrtps_cpp, a private ROS_DOMAIN_ID and
-ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. Every wait is bounded.
+Every script runs inside the private network namespace that tests/interop.rs (or run_one.sh)
+creates, started by harness.sh with RMW_IMPLEMENTATION=rmw_fastrtps_cpp, a ROS_DOMAIN_ID of
+its own and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. Every wait polls with a timeout.
 """
 import os
+import signal
 import sys
 import time
 
 import rclpy
 from rclpy.node import Node
 
-NODE = os.environ.get("PROBE_NODE", "/sim/fluid")  # fully qualified name of the Rust node
-POINTS = int(os.environ.get("PROBE_POINTS", "1000"))
-TIMEOUT = float(os.environ.get("PROBE_TIMEOUT", "15"))
+NODE = os.environ.get("SPH_NODE", "/sph_fluid")  # fully qualified name of the Rust node
+TIMEOUT = float(os.environ.get("SPH_TIMEOUT", "20"))
+# The default scene's domain (launch_scripts/scenes/dam_break.yaml)
+DOMAIN = ((0.0, 0.0, 0.0), (1.0, 0.2, 0.6))
 
 _failures = []
 
@@ -35,9 +37,8 @@ def finish():
 
 
 def start(name):
-    """rclpy.init + a node; asserts the environment the harness promises."""
-    for var, want in (("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
-                      ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")):
+    """rclpy.init + a node; refuses to run without the environment the harness promises."""
+    for var, want in (("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")):
         if os.environ.get(var) != want:
             print(f"refusing to run: {var} must be {want}", flush=True)
             sys.exit(2)
@@ -45,7 +46,7 @@ def start(name):
     return Node(name)
 
 
-def spin_until(node, pred, timeout=TIMEOUT, step=0.05):
+def spin_until(node, pred, timeout=TIMEOUT, step=0.02):
     """Spin until pred() is true or timeout; returns pred()."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -55,7 +56,7 @@ def spin_until(node, pred, timeout=TIMEOUT, step=0.05):
     return pred()
 
 
-def spin_for(node, seconds, step=0.02):
+def spin_for(node, seconds, step=0.01):
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=step)
@@ -74,3 +75,28 @@ def wait_service(node, client, timeout=TIMEOUT):
             return True
         rclpy.spin_once(node, timeout_sec=0.0)
     return False
+
+
+def stop_node(timeout=10.0):
+    """SIGTERM the Rust node (NODE_PID from the harness) and wait until it has exited."""
+    pid = int(os.environ["NODE_PID"])
+    os.kill(pid, signal.SIGTERM)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        # a zombie of the harness' shell still answers kill -0; read its state
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                if f.read().split()[2] == "Z":
+                    return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def stamp_s(h):
+    return h.stamp.sec + h.stamp.nanosec * 1e-9

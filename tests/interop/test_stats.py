@@ -1,19 +1,20 @@
-"""sph_fluid_msgs/FluidStats from the Rust node: raw CDR bytes decoded by hand (proves the wire
-layout of the Rust serde twin against the .msg), cross-checked with rclpy's deserializer and a
-typed subscription; `reset` restarts the step count."""
+"""fluid/stats (sph_fluid_msgs/FluidStats) from raw CDR decoded by hand against the .msg (proves
+the Rust serde twin's wire layout), cross-checked with rclpy's deserializer; /diagnostics at
+about 1 Hz with the solver status. Node: default scene at particle_spacing 0.02."""
 import struct
+import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
-from std_srvs.srv import Trigger
 
-from sph_fluid_msgs.msg import FluidStats  # built by interop/build_msgs.sh
-
-from common import NODE, POINTS, call, check, finish, spin_until, start, wait_service
+from sph_fluid_msgs.msg import FluidStats
+from common import NODE, check, finish, spin_for, spin_until, start
 
 node = start("stats_check")
-raw, typed = [], []
-node.create_subscription(FluidStats, f"{NODE}/stats", raw.append, 10, raw=True)
-node.create_subscription(FluidStats, f"{NODE}/stats", typed.append, 10)
+raw, typed, diags = [], [], []
+node.create_subscription(FluidStats, "/fluid/stats", raw.append, 50, raw=True)
+node.create_subscription(FluidStats, "/fluid/stats", typed.append, 50)
+node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append((time.monotonic(), m)), 10)
 
 
 class Cdr:
@@ -34,6 +35,7 @@ class Cdr:
     def u64(self): return self._get("Q", 8)
     def f32(self): return self._get("f", 4)
     def f64(self): return self._get("d", 8)
+    def boolean(self): return self._get("?", 1)
 
     def string(self):
         n = self.u32()
@@ -44,36 +46,53 @@ class Cdr:
 
 
 def decode(b):
+    """Field by field in the order of msg/msg/FluidStats.msg."""
     c = Cdr(b)
-    d = {"sec": c.i32(), "nanosec": c.u32(), "frame_id": c.string(), "sim_time": c.f64(), "dt": c.f64(),
-         "steps": c.u64(), "iterations": c.u32(), "density_error": c.f32(), "particle_count": c.u32(),
-         "step_time_ms": c.f32(), "backend": c.string()}
+    d = {"sec": c.i32(), "nanosec": c.u32(), "frame_id": c.string(), "frame": c.u64(), "sim_time": c.f64(),
+         "dt": c.f64(), "steps": c.u64(), "divergence_iterations": c.u32(), "density_iterations": c.u32(),
+         "density_error": c.f32(), "particle_count": c.u32(), "capacity": c.u32(), "published_points": c.u32(),
+         "step_time_ms": c.f32(), "time_scale": c.f32(), "realtime_factor": c.f32(), "keeping_up": c.boolean(),
+         "paused": c.boolean(), "emitted": c.u64(), "sunk": c.u64(), "viscosity": c.f64(), "solver": c.string(),
+         "backend": c.string()}
     d["_consumed"], d["_len"] = c.o, len(c.b)
     return d
 
 
-check(spin_until(node, lambda: len(raw) >= 3 and len(typed) >= 3), f"FluidStats on {NODE}/stats (raw and typed)")
+check(spin_until(node, lambda: len(raw) >= 10 and len(typed) >= 10), "FluidStats raw and typed")
 d = decode(raw[-1])
 print("decoded:", d)
-check(d["_len"] - d["_consumed"] < 4, f"decoder consumed the sample ({d['_consumed']}/{d['_len']} bytes)")
-check(d["frame_id"] == "world" and d["backend"] == "cpu" and d["particle_count"] == POINTS,
-      "frame_id, backend, particle_count")
-check(abs(d["dt"] - 0.1) < 1e-9 and d["iterations"] == 100 and abs(d["density_error"] - 0.05) < 1e-6
-      and abs(d["step_time_ms"] - 1.25) < 1e-6, "dt, iterations, density_error, step_time_ms")
+check(d["_len"] - d["_consumed"] < 4, f"hand decoder consumed the sample ({d['_consumed']}/{d['_len']} bytes)")
+check(d["frame_id"] == "world" and d["backend"] == "cpu" and d["solver"] == "dfsph", "frame_id, backend, solver")
+check(d["particle_count"] >= 3000 and d["capacity"] >= d["particle_count"] + 50000,
+      f"particle_count {d['particle_count']}, capacity {d['capacity']} (room for emitters)")
+check(0 < d["dt"] <= 5e-3 and d["steps"] > 0 and d["density_iterations"] >= 1, "dt, steps, iterations")
+check(d["time_scale"] == 1.0 and d["viscosity"] == 1e-6 and not d["paused"], "time_scale, viscosity, paused")
 m = deserialize_message(raw[-1], FluidStats)
-check((m.steps, m.sim_time, m.backend, m.header.stamp.sec) == (d["steps"], d["sim_time"], d["backend"], d["sec"]),
+check((m.frame, m.steps, m.sim_time, m.backend, m.published_points) ==
+      (d["frame"], d["steps"], d["sim_time"], d["backend"], d["published_points"]),
       "hand decoding == rclpy deserialize_message")
-steps = [decode(b)["steps"] for b in raw]
-check(all(b == a + 1 for a, b in zip(steps, steps[1:])), f"steps count up by one ({steps[:5]}...)")
+frames = [decode(b)["frame"] for b in raw]
+check(all(b == a + 1 for a, b in zip(frames, frames[1:])), f"frame numbers count up by one ({frames[:4]}...)")
+t_first = decode(raw[0])["sim_time"]
+check(spin_until(node, lambda: decode(raw[-1])["sim_time"] > t_first, timeout=10), "sim time advances")
+sims = [decode(b)["sim_time"] for b in raw]
+check(all(b >= a for a, b in zip(sims, sims[1:])), "sim time never goes back")
+rtf = [decode(b)["realtime_factor"] for b in raw[-10:]]
+keeping = [decode(b)["keeping_up"] for b in raw[-10:]]
+print(f"INFO realtime_factor {rtf}, keeping_up {keeping}, step_time_ms {d['step_time_ms']:.2f}")
+check(all(k == (r >= 0.9 * d["time_scale"]) or not k for k, r in zip(keeping, rtf)),
+      "keeping_up is only claimed when the achieved factor is near time_scale")
 
-reset = node.create_client(Trigger, f"{NODE}/reset")
-check(wait_service(node, reset), "reset service")
-spin_until(node, lambda: len(raw) >= 20, timeout=5)  # let the count grow past the post-reset window
-before = decode(raw[-1])["steps"]
-r = call(node, reset.call_async(Trigger.Request()))
-check(r is not None and r.success and r.message.startswith("reset after"),
-      f"reset ok ({r and r.message!r}, last seen step {before})")
-low = lambda: any(decode(b)["steps"] <= 3 for b in raw[-5:])  # noqa: E731
-check(spin_until(node, low, timeout=5), "steps restart from 1 after reset")
+check(spin_until(node, lambda: len(diags) >= 3, timeout=10), "/diagnostics arrives")
+ts = [t for t, _ in diags]
+if len(ts) >= 3:
+    period = (ts[-1] - ts[0]) / (len(ts) - 1)
+    check(0.8 <= period <= 1.25, f"/diagnostics at about 1 Hz (period {period:.2f} s)")
+st = diags[-1][1].status[0] if diags and diags[-1][1].status else None
+check(st is not None and st.name == f"{NODE.strip('/')}: solver" and st.hardware_id == "cpu",
+      f"diagnostic status name/hardware ({st and st.name!r})")
+keys = {kv.key: kv.value for kv in st.values} if st else {}
+check({"sim_time_s", "steps", "particles", "realtime_factor"} <= set(keys), f"diagnostic values ({sorted(keys)})")
+check(st is not None and st.level in (b"\x00", b"\x01", 0, 1), f"level OK or WARN ({st and st.level!r}: {st and st.message})")
 node.destroy_node()
 finish()

@@ -1,0 +1,76 @@
+//! Interop tests against a real ROS 2 peer: rclpy (Kilted, Fast DDS) from the PyPI wheels in
+//! `target/ros-venv`, with our `sph_fluid_msgs` built into `target/sph_fluid_msgs` (both made by
+//! `tests/run.sh`). Each case runs `tests/interop/harness.sh` (start the node, run one rclpy
+//! script, stop the node, look for panics) inside its own network namespace that holds only
+//! loopback with multicast routed on it, with a ROS_DOMAIN_ID of its own. A missing peer FAILS
+//! (it does not skip). Cases run one at a time: the machine has two cores.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn require(path: &Path, what: &str) {
+    assert!(
+        path.exists(),
+        "{what} missing at {}: run tests/run.sh (it installs the rclpy peer and builds sph_fluid_msgs)",
+        path.display()
+    );
+}
+
+/// Runs one rclpy script against a node started with `node_args`, in a fresh network namespace.
+fn case(domain: u16, script: &str, node: &str, node_args: &[&str]) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let root = root();
+    let venv = std::env::var("VENV").map(PathBuf::from).unwrap_or_else(|_| root.join("target/ros-venv"));
+    let msgs = std::env::var("MSGS").map(PathBuf::from).unwrap_or_else(|_| root.join("target/sph_fluid_msgs/install"));
+    require(&venv.join("bin/python"), "the rclpy venv");
+    require(&msgs.join("lib/python3.11/site-packages/sph_fluid_msgs"), "the built sph_fluid_msgs package");
+    let harness = root.join("tests/interop/harness.sh");
+    let status = Command::new("unshare")
+        .args(["-n", "bash", "-c"])
+        .arg(
+            "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$0\" \"$@\"",
+        )
+        .arg(&harness)
+        .arg(script)
+        .args(node_args)
+        .current_dir(&root)
+        .env("SPH_NODE_BIN", env!("CARGO_BIN_EXE_sph_fluid_node"))
+        .env("VENV", &venv)
+        .env("MSGS", &msgs)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("SPH_NODE", node)
+        .status()
+        .expect("run unshare (util-linux) for a private network namespace");
+    assert!(status.success(), "interop case {script} failed ({status}); its output is above");
+}
+
+/// A lighter scene for the cases that do not need the full default: the default dam break at
+/// 2 cm spacing (about 3 100 particles).
+const LIGHT: &[&str] = &["--ros-args", "-p", "particle_spacing:=0.02"];
+
+#[test]
+fn cloud_from_the_default_node() {
+    case(101, "test_cloud.py", "/sph_fluid", &[]);
+}
+
+#[test]
+fn stats_and_diagnostics() {
+    case(102, "test_stats.py", "/sph_fluid", LIGHT);
+}
+
+#[test]
+fn parameters_list_get_set_describe() {
+    case(103, "test_params.py", "/sph_fluid", &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "dfsph_max_iterations:=25", "-p", "gravity:=[0,0,-9]"]);
+}
+
+#[test]
+fn emitters_reset_and_pause() {
+    case(104, "test_emitters.py", "/sph_fluid", &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "cloud_max_points:=0"]);
+}
