@@ -74,3 +74,41 @@ fn parameters_list_get_set_describe() {
 fn emitters_reset_and_pause() {
     case(104, "test_emitters.py", "/sph_fluid", &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "cloud_max_points:=0"]);
 }
+
+#[test]
+fn names_remaps_and_params_file() {
+    case(
+        105,
+        "test_names.py",
+        "/sim/fluid",
+        &[
+            "--ros-args", "-r", "__node:=fluid", "-r", "__ns:=/sim", "-r", "fluid/stats:=/custom/stats",
+            "--params-file", "tests/interop/names_params.yaml", "-p", "particle_spacing:=0.02",
+        ],
+    );
+}
+
+#[test]
+fn recording_with_rosbags_and_built_in() {
+    case(106, "test_record.py", "/sph_fluid", &["--record", "$SPH_WORK/bag", "--ros-args", "-p", "particle_spacing:=0.02"]);
+}
+
+#[test]
+fn robustness_under_parameter_load() {
+    case(107, "test_robustness.py", "/sph_fluid", LIGHT);
+}
+
+#[test]
+fn clock_driven_by_the_node() {
+    case(108, "test_clock.py", "/sph_fluid", &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "publish_clock:=true", "-p", "use_sim_time:=true"]);
+}
+
+#[test]
+fn sim_time_from_an_external_clock() {
+    case(109, "test_sim_time.py", "/sph_fluid", LIGHT);
+}
+
+#[test]
+fn rosout_logging() {
+    case(110, "test_rosout.py", "/sph_fluid", LIGHT);
+}

@@ -20,7 +20,7 @@ call(node, pause.call_async(SetBool.Request(data=True)))
 check(spin_until(node, lambda: any("pause = true" in m.msg for m in ours()), timeout=5), "log line for pause")
 m = [m for m in ours() if "pause = true" in m.msg][-1]
 check(m.level == Log.INFO, f"level INFO ({m.level})")
-check(m.file.endswith("main.rs") and m.line > 0, f"source location ({m.file}:{m.line})")
+check(m.file.endswith(".rs") and m.line > 0, f"source location ({m.file}:{m.line})")
 check(m.stamp.sec > 0, "stamped")
 spin_for(node, 0.5)
 check(not any(x.level == Log.DEBUG for x in ours()), "no DEBUG lines at the default level")

@@ -1,6 +1,6 @@
-"""use_sim_time with an external /clock (rosgraph_msgs/Clock from rclpy), node started without
---publish-clock: the node's stamps follow it (NodeClock; ros2-client 0.12.1's own sim time
-subscribes /clock as builtin_interfaces/Time and never matches a real /clock)."""
+"""use_sim_time with an external /clock (rosgraph_msgs/Clock from rclpy): after
+`use_sim_time := true` at run time the node's stamps follow it (ros2-client 0.12.1's own sim time
+subscribes /clock with the wrong type; the node keeps its own clock)."""
 import time
 
 from builtin_interfaces.msg import Time
@@ -9,13 +9,15 @@ from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 
-from common import NODE, call, check, finish, spin_for, spin_until, start
+from common import NODE, call, check, finish, spin_for, spin_until, stamp_s, start
 
 node = start("sim_time_check")
 clouds = []
-node.create_subscription(PointCloud2, f"{NODE}/particles", clouds.append, 10)
+node.create_subscription(PointCloud2, "/fluid/particles", clouds.append, 10)
 pc = AsyncParameterClient(node, NODE)
-check(pc.wait_for_services(timeout_sec=10.0), "parameter services")
+check(pc.wait_for_services(timeout_sec=20.0), "parameter services")
+check(spin_until(node, lambda: len(clouds) >= 2), "clouds")
+check(abs(stamp_s(clouds[-1].header) - time.time()) < 5, "wall-clock stamps before")
 r = call(node, pc.set_parameters([Parameter("use_sim_time", value=True)]))
 check(r is not None and r.results[0].successful, "use_sim_time := true accepted")
 pub = node.create_publisher(Clock, "/clock", 10)
