@@ -23,7 +23,14 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::from(2);
         }
     };
+    if cfg.app.print_params {
+        print!("{}", sph_fluid::ros::store::params_yaml(cfg.table.store()));
+        return std::process::ExitCode::SUCCESS;
+    }
     if cfg.app.check {
+        if let Some(w) = node::cloud_size_warning(&cfg.table.store().node, cfg.scene.capacity) {
+            eprintln!("warning: {w}");
+        }
         println!("configuration ok: {} particles, capacity {}", cfg.scene.positions.len(), cfg.scene.capacity);
         return std::process::ExitCode::SUCCESS;
     }

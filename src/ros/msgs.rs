@@ -59,7 +59,7 @@ impl Message for Header {}
 // ---------------------------------------------------------------------------------------------
 
 /// sensor_msgs/msg/PointField
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PointField {
     pub name: String,
     pub offset: u32,

@@ -241,10 +241,12 @@ pub struct AppArgs {
     pub run_secs: Option<f64>,
     /// `--check`: validate the configuration and exit before joining DDS.
     pub check: bool,
+    /// `--print-params`: print every parameter as a params file and exit.
+    pub print_params: bool,
 }
 
 /// Usage text.
-pub const USAGE: &str = "usage: sph_fluid_node [--scene FILE] [--record DIR] [--run-secs S] [--check] \
+pub const USAGE: &str = "usage: sph_fluid_node [--scene FILE] [--record DIR] [--run-secs S] [--check] [--print-params] \
 [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r __node:=NAME] [-r __ns:=/NS] [-r FROM:=TO] [--log-level LEVEL]]";
 
 /// Parses the node's own arguments.
@@ -264,6 +266,7 @@ pub fn parse_app_args(args: &[String]) -> Result<AppArgs, NodeError> {
                     Some(v.parse().map_err(|_| NodeError::Usage(format!("--run-secs: '{v}' is not a number")))?);
             }
             "--check" => a.check = true,
+            "--print-params" => a.print_params = true,
             "-h" | "--help" => return Err(NodeError::Usage(USAGE.to_string())),
             other => return Err(NodeError::Usage(format!("unknown argument '{other}'\n{USAGE}"))),
         }
