@@ -67,12 +67,22 @@ fn stats_and_diagnostics() {
 
 #[test]
 fn parameters_list_get_set_describe() {
-    case(103, "test_params.py", "/sph_fluid", &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "dfsph_max_iterations:=25", "-p", "gravity:=[0,0,-9]"]);
+    case(
+        103,
+        "test_params.py",
+        "/sph_fluid",
+        &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "dfsph_max_iterations:=25", "-p", "gravity:=[0,0,-9]"],
+    );
 }
 
 #[test]
 fn emitters_reset_and_pause() {
-    case(104, "test_emitters.py", "/sph_fluid", &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "cloud_max_points:=0"]);
+    case(
+        104,
+        "test_emitters.py",
+        "/sph_fluid",
+        &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "cloud_max_points:=0"],
+    );
 }
 
 #[test]
@@ -82,15 +92,29 @@ fn names_remaps_and_params_file() {
         "test_names.py",
         "/sim/fluid",
         &[
-            "--ros-args", "-r", "__node:=fluid", "-r", "__ns:=/sim", "-r", "fluid/stats:=/custom/stats",
-            "--params-file", "tests/interop/names_params.yaml", "-p", "particle_spacing:=0.02",
+            "--ros-args",
+            "-r",
+            "__node:=fluid",
+            "-r",
+            "__ns:=/sim",
+            "-r",
+            "fluid/stats:=/custom/stats",
+            "--params-file",
+            "tests/interop/names_params.yaml",
+            "-p",
+            "particle_spacing:=0.02",
         ],
     );
 }
 
 #[test]
 fn recording_with_rosbags_and_built_in() {
-    case(106, "test_record.py", "/sph_fluid", &["--record", "$SPH_WORK/bag", "--ros-args", "-p", "particle_spacing:=0.02"]);
+    case(
+        106,
+        "test_record.py",
+        "/sph_fluid",
+        &["--record", "$SPH_WORK/bag", "--ros-args", "-p", "particle_spacing:=0.02"],
+    );
 }
 
 #[test]
@@ -100,7 +124,12 @@ fn robustness_under_parameter_load() {
 
 #[test]
 fn clock_driven_by_the_node() {
-    case(108, "test_clock.py", "/sph_fluid", &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "publish_clock:=true", "-p", "use_sim_time:=true"]);
+    case(
+        108,
+        "test_clock.py",
+        "/sph_fluid",
+        &["--ros-args", "-p", "particle_spacing:=0.02", "-p", "publish_clock:=true", "-p", "use_sim_time:=true"],
+    );
 }
 
 #[test]

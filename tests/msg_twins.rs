@@ -286,7 +286,10 @@ fn project_twins_match_msg_package() {
     for dir in ["msg", "srv"] {
         for f in std::fs::read_dir(msg.join(dir)).expect("dir") {
             let name = f.expect("entry").file_name().to_string_lossy().into_owned();
-            assert!(cmake.contains(&format!("\"{dir}/{name}\"")), "{dir}/{name} missing from rosidl_generate_interfaces");
+            assert!(
+                cmake.contains(&format!("\"{dir}/{name}\"")),
+                "{dir}/{name} missing from rosidl_generate_interfaces"
+            );
         }
     }
 }

@@ -71,12 +71,12 @@ pub struct RosArgs {
     pub params_files: Vec<String>,
     /// `--log-level`
     pub log_level: Option<Severity>,
-    /// Arguments that are not ROS arguments (argv[0] excluded).
+    /// Arguments that are not ROS arguments (`argv[0]` excluded).
     pub app_args: Vec<String>,
 }
 
 impl RosArgs {
-    /// Parse `args` (without argv[0]). `node` is the node's default name, used to apply
+    /// Parse `args` (without `argv[0]`). `node` is the node's default name, used to apply
     /// node-targeted remaps/params (`sph_fluid:__ns:=/x`) and ignore others.
     pub fn parse<I: IntoIterator<Item = String>>(args: I, node: &str) -> Result<Self, ArgsError> {
         let mut out = RosArgs::default();

@@ -20,7 +20,7 @@ use std::time::Duration;
 use futures::StreamExt;
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile, Subscription,
-    dds::rustdds::{DomainParticipantBuilder},
+    dds::rustdds::DomainParticipantBuilder,
     qos::{Durability, History, WhenFull},
 };
 use tokio::time::MissedTickBehavior;

@@ -368,7 +368,7 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
 
     #[test]
     fn advances_pauses_resets_and_applies() {
-        let mut t = SolverThread::spawn(tiny(), Pacing { rate_hz: 50.0 }, 1).expect("spawn");
+        let t = SolverThread::spawn(tiny(), Pacing { rate_hz: 50.0 }, 1).expect("spawn");
         let mut rx = t.snapshots.clone();
         let s = wait_for(&mut rx, |s| s.frame.t > 0.05);
         assert!(s.frame.n > 0 && s.last.steps > 0);

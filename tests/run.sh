@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# The test command (README, CI): installs what the tests need, then the same checks as locally.
+# Idempotent; runs as root on a fresh Debian machine (CI) or a developer's.
+#
+#   tests/run.sh            everything
+#   tests/run.sh --no-install   skip the install steps (they are quick when already done)
+#
+# Install steps are separate functions, one per concern, so other parts of the project (e.g. the
+# GPU backend's lavapipe) add theirs beside them.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+export VENV="$ROOT/target/ros-venv"
+export MSGS="$ROOT/target/sph_fluid_msgs/install"
+
+step() { printf '\n=== %s\n' "$*"; }
+
+apt_install() {  # apt_install PKG... : install the missing ones only
+  local missing=()
+  for p in "$@"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+  if [[ ${#missing[@]} -gt 0 ]]; then
+    step "apt-get install ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -q >/dev/null
+    apt-get install -y -q --no-install-recommends "${missing[@]}" >/dev/null
+  fi
+}
+
+# ---- ROS 2 interop peer (rclpy from PyPI wheels) -------------------------------------------
+install_ros_system_packages() {
+  # unshare (util-linux) and ip (iproute2) for the private network namespaces; cmake and a C/C++
+  # compiler build sph_fluid_msgs; python3.11 is the machine's own (the wheels are cp311).
+  apt_install iproute2 util-linux cmake g++ make
+  command -v python3.11 >/dev/null || { echo "python3.11 is required for the ROS 2 wheels" >&2; exit 1; }
+}
+
+install_ros_venv() {
+  step "rclpy venv ($VENV)"
+  local t0=$SECONDS
+  bash tests/interop/setup_venv.sh --build-msgs
+  echo "venv ready in $((SECONDS - t0)) s"
+}
+
+build_ros_msgs() {
+  step "sph_fluid_msgs ($MSGS)"
+  local t0=$SECONDS
+  bash tests/interop/build_msgs.sh
+  echo "msgs ready in $((SECONDS - t0)) s"
+}
+
+# ---- checks and tests -------------------------------------------------------------------------
+run_checks() {
+  step "cargo fmt --check"
+  cargo fmt --check
+  step "cargo clippy --all-targets -- -D warnings"
+  cargo clippy --all-targets -- -D warnings
+  step "cargo doc --no-deps (warnings are errors)"
+  RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
+}
+
+run_tests() {
+  step "cargo test --release (unit, integration, interop against rclpy)"
+  cargo test --release
+}
+
+main() {
+  if [[ "${1:-}" != --no-install ]]; then
+    install_ros_system_packages
+    install_ros_venv
+    build_ros_msgs
+  fi
+  run_checks
+  run_tests
+}
+
+main "$@"
