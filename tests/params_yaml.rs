@@ -47,3 +47,13 @@ fn scenes_in_launch_scripts_load() {
         }
     }
 }
+
+#[test]
+fn big_cloud_warning_names_the_sysctl() {
+    let cfg = node::configure(Vec::new()).expect("default configuration");
+    let s = &cfg.table.store().node;
+    assert_eq!(node::cloud_size_warning(s, cfg.scene.capacity), None, "the default cloud fits a stock receiver");
+    let cfg = node::configure(vec!["--ros-args".into(), "-p".into(), "cloud_max_points:=0".into()]).expect("valid");
+    let w = node::cloud_size_warning(&cfg.table.store().node, cfg.scene.capacity).expect("a warning");
+    assert!(w.contains("sudo sysctl -w net.core.rmem_max=33554432 net.core.rmem_default=33554432"), "{w}");
+}
