@@ -1,66 +1,59 @@
-//! `sph_fluid_node`: runs the solver on a scene (the embedded default dam break when no scene is
-//! given) and logs what it does. The ROS 2 interface (PointCloud2, parameter services) is added
-//! by the ROS node issue; until then this binary publishes nothing and says so.
+//! `sph_fluid_node`: the ROS 2 node. With no arguments it simulates the embedded default scene
+//! (a dam break) and publishes it on `/fluid/particles`. See `sph_fluid_node --help` and the
+//! README's ROS section.
 
-use anyhow::{Context, Result};
-use sph_fluid::{Scene, Simulation};
-use std::time::Instant;
+use sph_fluid::ros::{args::Severity, logging, node};
 
-fn main() -> Result<()> {
-    let mut scene_path = None;
-    let mut duration = f64::INFINITY;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--scene" => scene_path = Some(args.next().context("--scene needs a file")?),
-            "--duration" => duration = args.next().context("--duration needs seconds")?.parse()?,
-            "--ros-args" => break,
-            "-h" | "--help" => {
-                println!("sph_fluid_node [--scene FILE.yaml] [--duration SIM_SECONDS]");
-                return Ok(());
-            }
-            other => anyhow::bail!("unknown argument `{other}` (try --help)"),
+fn main() -> std::process::ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    // Logging first (stderr until the node exists), at --log-level if it parses.
+    let level = sph_fluid::ros::args::RosArgs::parse(argv.clone(), node::NODE_NAME)
+        .ok()
+        .and_then(|a| a.log_level)
+        .unwrap_or(Severity::Info);
+    logging::init(level);
+    let cfg = match node::configure(argv) {
+        Ok(c) => c,
+        Err(node::NodeError::Usage(u)) if u == node::USAGE => {
+            println!("{u}");
+            return std::process::ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("sph_fluid_node: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    if cfg.app.print_params {
+        print!("{}", sph_fluid::ros::store::params_yaml(cfg.table.store()));
+        return std::process::ExitCode::SUCCESS;
+    }
+    if cfg.app.check {
+        if let Some(w) = node::cloud_size_warning(&cfg.table.store().node, cfg.scene.capacity) {
+            eprintln!("warning: {w}");
+        }
+        println!(
+            "configuration ok: {} particles, capacity {}",
+            cfg.scene.positions.len(),
+            cfg.scene.capacity
+        );
+        return std::process::ExitCode::SUCCESS;
+    }
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("sph_fluid_node: cannot start the runtime: {e}");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
+    match rt.block_on(node::run(cfg)) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sph_fluid_node: {e}");
+            std::process::ExitCode::FAILURE
         }
     }
-    let scene = match &scene_path {
-        Some(p) => Scene::load(p)?,
-        None => Scene::default_scene(),
-    };
-    let name = if scene.file.name.is_empty() {
-        "unnamed".to_string()
-    } else {
-        scene.file.name.clone()
-    };
-    let mut sim = Simulation::new(scene);
-    eprintln!(
-        "sph_fluid_node: scene `{name}`, {} particles ({} boundary), solver {}, backend {}; \
-         no ROS interface yet: nothing is published",
-        sim.len(),
-        sim.statics().boundary.len(),
-        sim.params().solver,
-        sim.backend_name()
-    );
-    let start = Instant::now();
-    let mut last = Instant::now();
-    while sim.time() < duration {
-        let st = sim.step()?;
-        if last.elapsed().as_secs_f64() >= 1.0 || sim.time() >= duration {
-            last = Instant::now();
-            eprintln!(
-                "t = {:.4} s  steps {}  dt {:.2e} s  particles {}  iterations {}/{}  density error {:.3} %  \
-                 v_max {:.3} m/s  step {:.1} ms  ({:.3}x real time)",
-                st.t,
-                st.steps,
-                st.dt,
-                st.particles,
-                st.divergence_iterations,
-                st.density_iterations,
-                st.density_error_pct,
-                st.v_max,
-                st.wall_ms,
-                st.t / start.elapsed().as_secs_f64()
-            );
-        }
-    }
-    Ok(())
 }
