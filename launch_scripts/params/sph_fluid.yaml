@@ -13,6 +13,8 @@
     rest_density: 1000.0
     # Kinematic viscosity nu (Morris 1997 laminar term); 0 skips the viscosity pass [m^2/s]; [0, 1]; runtime
     viscosity: 1.0e-6
+    # Monaghan artificial viscosity alpha for dfsph and wcsph, added to nu as alpha h c0 / 10 (c0: the WCSPH speed of sound, derived from the scene for both); it vanishes with h; 0 = off; [0, 1]; runtime
+    artificial_viscosity: 0.05
     # XSPH velocity smoothing factor epsilon; 0 = off; [0, 1]; runtime
     xsph: 0.0
     # Surface tension coefficient gamma (Akinci 2013 cohesion + curvature); 0 = off and no pass is run [m^4/(kg s^2)]; [0, 10]; runtime
