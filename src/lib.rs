@@ -20,6 +20,7 @@
 
 pub mod cpu;
 pub mod emit;
+pub mod gpu;
 pub mod grid;
 pub mod kernel;
 pub mod params;

@@ -11,7 +11,10 @@ use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "sph_bench", about = "sph_fluid validation, benchmarks and stress runs")]
+#[command(
+    name = "sph_bench",
+    about = "sph_fluid validation, benchmarks and stress runs"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -71,16 +74,34 @@ fn main() -> Result<()> {
     env_logger_init();
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Validate { case, solver, backend, resolution, density_tol, c0, seed_cap, duration, json } => {
+        Cmd::Validate {
+            case,
+            solver,
+            backend,
+            resolution,
+            density_tol,
+            c0,
+            seed_cap,
+            duration,
+            json,
+        } => {
             if backend == Backend::Gpu {
                 bail!("the GPU backend is not built yet (issue: GPU backend); use --backend cpu");
             }
-            let Some(method) = Method::parse(&solver) else { bail!("unknown solver `{solver}`: dfsph, wcsph or seed") };
+            let Some(method) = Method::parse(&solver) else {
+                bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
+            };
             let res = resolution.unwrap_or(match case {
                 Case::Hydrostatic => 16,
                 Case::DamBreak => 16,
             });
-            let cfg = CaseConfig { solver: method, resolution: res, density_tol_pct: density_tol, c0, seed_cap };
+            let cfg = CaseConfig {
+                solver: method,
+                resolution: res,
+                density_tol_pct: density_tol,
+                c0,
+                seed_cap,
+            };
             let t0 = Instant::now();
             let (value, targets, pass) = match case {
                 Case::Hydrostatic => {
@@ -88,7 +109,11 @@ fn main() -> Result<()> {
                     let p_lim = if method == Method::Dfsph { 2.0 } else { 3.0 };
                     let targets = vec![
                         ("pressure_error_pct", r.pressure_error_pct, p_lim),
-                        ("density_error_avg_pct", r.density_error_avg_pct, if method == Method::Dfsph { 0.1 } else { 2.0 }),
+                        (
+                            "density_error_avg_pct",
+                            r.density_error_avg_pct,
+                            if method == Method::Dfsph { 0.1 } else { 2.0 },
+                        ),
                         ("boundary_corrections", r.boundary_corrections as f64, 0.0),
                         ("nan_count", r.nan_count as f64, 0.0),
                     ];
@@ -123,7 +148,11 @@ fn main() -> Result<()> {
                 }
                 println!("{obj}");
             } else {
-                println!("{name} ({}, cpu, resolution {res}): {:.1} s wall", method.name(), wall);
+                println!(
+                    "{name} ({}, cpu, resolution {res}): {:.1} s wall",
+                    method.name(),
+                    wall
+                );
                 if let Some(v) = value.as_object() {
                     for (k, x) in v {
                         if k != "front" {
@@ -132,7 +161,10 @@ fn main() -> Result<()> {
                     }
                 }
                 for (k, v, lim) in &targets {
-                    println!("  target {k:<21} {v:>10.4} <= {lim:<8} {}", if v <= lim { "PASS" } else { "FAIL" });
+                    println!(
+                        "  target {k:<21} {v:>10.4} <= {lim:<8} {}",
+                        if v <= lim { "PASS" } else { "FAIL" }
+                    );
                 }
                 println!("{}", if pass { "PASS" } else { "FAIL" });
             }

@@ -53,8 +53,12 @@ pub fn divergence(
             let vi = vel[i].truncate();
             let mut drho = 0.0f32;
             if nbr[i] >= MIN_DIVERGENCE_NEIGHBORS {
-                neighbors(&g, h, fluid, x, |j, d, r| drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r)));
-                neighbors(&g, h, boundary, x, |j, d, r| drho += boundary.pos[j].w * vi.dot(k.grad(d, r)));
+                neighbors(&g, h, fluid, x, |j, d, r| {
+                    drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r))
+                });
+                neighbors(&g, h, boundary, x, |j, d, r| {
+                    drho += boundary.pos[j].w * vi.dot(k.grad(d, r))
+                });
             }
             let old = *kv;
             let new = (old + super::pressure::JACOBI_OMEGA * drho * alpha[i] / dt).max(0.0);

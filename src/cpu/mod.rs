@@ -27,7 +27,8 @@ use crate::emit::SinkDef;
 use crate::params::Method;
 use crate::particles::Particles;
 use crate::solver::{
-    Backend, BackendReport, Frame, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, Features, SimUniforms, SolveSettings, Statics,
+    Backend, BackendReport, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, Features, Frame, SimUniforms,
+    SolveSettings, Statics,
 };
 use common::Set;
 use glam::{Vec3, Vec4};
@@ -119,7 +120,6 @@ impl CpuSolver {
         &self.p
     }
 
-
     /// Sorted boundary particles (w = Ψ) and their cell index.
     pub fn boundary(&self) -> (&[Vec4], &[u32]) {
         (&self.bpos, &self.bstart)
@@ -157,11 +157,16 @@ impl CpuSolver {
 
     /// Runs `density` (after `build_grid`).
     pub fn compute_density(&mut self, u: &SimUniforms) {
-        let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
-        let bnd = Set { pos: &self.bpos, start: &self.bstart };
+        let fluid = Set {
+            pos: &self.p.pos,
+            start: &self.cell_start,
+        };
+        let bnd = Set {
+            pos: &self.bpos,
+            start: &self.bstart,
+        };
         density::density(u, fluid, bnd, &self.p.id, &mut self.density, &mut self.nbr);
     }
-
 
     /// One full step: the recipe of [`Features::stages`].
     pub fn step_impl(
@@ -181,7 +186,18 @@ impl CpuSolver {
         self.compute_density(&u);
         let bpos = std::mem::take(&mut self.bpos);
         let bstart = std::mem::take(&mut self.bstart);
-        let rep = self.solve(&u, f, solve, statics, sinks, candidates, Set { pos: &bpos, start: &bstart });
+        let rep = self.solve(
+            &u,
+            f,
+            solve,
+            statics,
+            sinks,
+            candidates,
+            Set {
+                pos: &bpos,
+                start: &bstart,
+            },
+        );
         self.bpos = bpos;
         self.bstart = bstart;
         rep
@@ -200,23 +216,47 @@ impl CpuSolver {
     ) -> BackendReport {
         let u = *u;
         let n = self.p.n;
-        let mut rep = BackendReport { finite: true, ..Default::default() };
+        let mut rep = BackendReport {
+            finite: true,
+            ..Default::default()
+        };
 
         if f.method == Method::Dfsph {
             {
-                let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+                let fluid = Set {
+                    pos: &self.p.pos,
+                    start: &self.cell_start,
+                };
                 dfsph_alpha::dfsph_alpha(&u, fluid, bnd, &self.density, &mut self.alpha);
             }
             // divergence solve: warm start, then Jacobi iterations
             let rho = &self.density;
-            self.p.kappa_v[..n].par_iter_mut().zip(self.pr[..n].par_iter_mut()).enumerate().for_each(|(i, (kv, pr))| {
-                *kv *= DIVERGENCE_WARM_START;
-                *pr = *kv / rho[i];
-            });
-            apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, false, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+            self.p.kappa_v[..n]
+                .par_iter_mut()
+                .zip(self.pr[..n].par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (kv, pr))| {
+                    *kv *= DIVERGENCE_WARM_START;
+                    *pr = *kv / rho[i];
+                });
+            apply(
+                &u,
+                &self.p.pos,
+                &self.cell_start,
+                bnd,
+                &self.pr,
+                &self.density,
+                false,
+                &mut self.bpr,
+                &mut self.p.vel,
+                &mut self.amag,
+            );
             let mut it = 0;
             loop {
-                let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+                let fluid = Set {
+                    pos: &self.p.pos,
+                    start: &self.cell_start,
+                };
                 divergence::divergence(
                     &u,
                     fluid,
@@ -225,13 +265,30 @@ impl CpuSolver {
                     &self.density,
                     &self.alpha,
                     &self.nbr,
-                    divergence::Out { kappa_v: &mut self.p.kappa_v, pr: &mut self.pr, err: &mut self.err },
+                    divergence::Out {
+                        kappa_v: &mut self.p.kappa_v,
+                        pr: &mut self.pr,
+                        err: &mut self.err,
+                    },
                 );
                 rep.div_err = mean(&self.err, n);
-                if it >= solve.min_iters && rep.div_err <= solve.divergence_tol as f64 || it >= solve.max_iters {
+                if it >= solve.min_iters && rep.div_err <= solve.divergence_tol as f64
+                    || it >= solve.max_iters
+                {
                     break;
                 }
-                apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, false, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                apply(
+                    &u,
+                    &self.p.pos,
+                    &self.cell_start,
+                    bnd,
+                    &self.pr,
+                    &self.density,
+                    false,
+                    &mut self.bpr,
+                    &mut self.p.vel,
+                    &mut self.amag,
+                );
                 it += 1;
             }
             rep.div_iters = it;
@@ -240,14 +297,27 @@ impl CpuSolver {
         // non-pressure accelerations
         let mut accel_flag = 0;
         if f.viscosity && f.method != Method::Seed {
-            let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+            let fluid = Set {
+                pos: &self.p.pos,
+                start: &self.cell_start,
+            };
             viscosity::viscosity(&u, fluid, &self.p.vel, &self.density, &mut self.accel);
             accel_flag = FLAG_ACCEL;
         }
         if f.surface_tension {
-            let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+            let fluid = Set {
+                pos: &self.p.pos,
+                start: &self.cell_start,
+            };
             surface_normal::surface_normal(&u, fluid, &self.density, &mut self.normal);
-            surface_tension::surface_tension(&u, fluid, &self.density, &self.normal, &mut self.accel, accel_flag != 0);
+            surface_tension::surface_tension(
+                &u,
+                fluid,
+                &self.density,
+                &self.normal,
+                &mut self.accel,
+                accel_flag != 0,
+            );
             accel_flag = FLAG_ACCEL;
         }
 
@@ -255,15 +325,39 @@ impl CpuSolver {
             Method::Dfsph | Method::Wcsph => {
                 let mut ku = u;
                 ku.flags = FLAG_KICK | accel_flag;
-                integrate::integrate(&ku, &statics.obstacles, &self.accel, &mut self.p.vel, &mut self.p.pos, &mut self.flags);
+                integrate::integrate(
+                    &ku,
+                    &statics.obstacles,
+                    &self.accel,
+                    &mut self.p.vel,
+                    &mut self.p.pos,
+                    &mut self.flags,
+                );
                 if f.method == Method::Dfsph {
                     // density solve: full warm start from the last step's κ, then Jacobi iterations
                     let (rho, kap) = (&self.density, &self.p.kappa);
-                    self.pr[..n].par_iter_mut().enumerate().for_each(|(i, pr)| *pr = kap[i] / rho[i]);
-                    apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, true, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                    self.pr[..n]
+                        .par_iter_mut()
+                        .enumerate()
+                        .for_each(|(i, pr)| *pr = kap[i] / rho[i]);
+                    apply(
+                        &u,
+                        &self.p.pos,
+                        &self.cell_start,
+                        bnd,
+                        &self.pr,
+                        &self.density,
+                        true,
+                        &mut self.bpr,
+                        &mut self.p.vel,
+                        &mut self.amag,
+                    );
                     let mut it = 0;
                     loop {
-                        let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+                        let fluid = Set {
+                            pos: &self.p.pos,
+                            start: &self.cell_start,
+                        };
                         pressure::pressure(
                             &u,
                             fluid,
@@ -271,18 +365,38 @@ impl CpuSolver {
                             &self.p.vel,
                             &self.density,
                             &self.alpha,
-                            pressure::Out { kappa: &mut self.p.kappa, pr: &mut self.pr, err: &mut self.err },
+                            pressure::Out {
+                                kappa: &mut self.p.kappa,
+                                pr: &mut self.pr,
+                                err: &mut self.err,
+                            },
                         );
                         rep.dens_err = mean(&self.err, n);
-                        if it >= solve.min_iters && rep.dens_err <= solve.density_tol as f64 || it >= solve.max_iters {
+                        if it >= solve.min_iters && rep.dens_err <= solve.density_tol as f64
+                            || it >= solve.max_iters
+                        {
                             break;
                         }
-                        apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, false, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                        apply(
+                            &u,
+                            &self.p.pos,
+                            &self.cell_start,
+                            bnd,
+                            &self.pr,
+                            &self.density,
+                            false,
+                            &mut self.bpr,
+                            &mut self.p.vel,
+                            &mut self.amag,
+                        );
                         it += 1;
                     }
                     rep.dens_iters = it;
                 } else {
-                    let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+                    let fluid = Set {
+                        pos: &self.p.pos,
+                        start: &self.cell_start,
+                    };
                     pressure::pressure(
                         &u,
                         fluid,
@@ -290,33 +404,88 @@ impl CpuSolver {
                         &self.p.vel,
                         &self.density,
                         &self.alpha,
-                        pressure::Out { kappa: &mut self.p.kappa, pr: &mut self.pr, err: &mut self.err },
+                        pressure::Out {
+                            kappa: &mut self.p.kappa,
+                            pr: &mut self.pr,
+                            err: &mut self.err,
+                        },
                     );
                     rep.dens_err = mean(&self.err, n);
-                    apply(&u, &self.p.pos, &self.cell_start, bnd, &self.pr, &self.density, true, &mut self.bpr, &mut self.p.vel, &mut self.amag);
+                    apply(
+                        &u,
+                        &self.p.pos,
+                        &self.cell_start,
+                        bnd,
+                        &self.pr,
+                        &self.density,
+                        true,
+                        &mut self.bpr,
+                        &mut self.p.vel,
+                        &mut self.amag,
+                    );
                     rep.a_max = common::max(&self.amag[..n]);
                 }
                 let mut du = u;
                 du.flags = FLAG_DRIFT;
-                integrate::integrate(&du, &statics.obstacles, &self.accel, &mut self.p.vel, &mut self.p.pos, &mut self.flags);
+                integrate::integrate(
+                    &du,
+                    &statics.obstacles,
+                    &self.accel,
+                    &mut self.p.vel,
+                    &mut self.p.pos,
+                    &mut self.flags,
+                );
             }
             Method::Seed => {
-                let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
-                seed_forces::seed_forces(&u, fluid, bnd, &self.p.id, &self.p.vel, &self.density, &mut self.accel);
+                let fluid = Set {
+                    pos: &self.p.pos,
+                    start: &self.cell_start,
+                };
+                seed_forces::seed_forces(
+                    &u,
+                    fluid,
+                    bnd,
+                    &self.p.id,
+                    &self.p.vel,
+                    &self.density,
+                    &mut self.accel,
+                );
                 let mut su = u;
                 su.flags = FLAG_KICK | FLAG_DRIFT | FLAG_ACCEL;
-                integrate::integrate(&su, &statics.obstacles, &self.accel, &mut self.p.vel, &mut self.p.pos, &mut self.flags);
+                integrate::integrate(
+                    &su,
+                    &statics.obstacles,
+                    &self.accel,
+                    &mut self.p.vel,
+                    &mut self.p.pos,
+                    &mut self.flags,
+                );
                 let rho0 = u.rho0;
                 let d = &self.density;
-                self.err[..n].par_iter_mut().enumerate().for_each(|(i, e)| *e = (d[i] - rho0).max(0.0) / rho0);
+                self.err[..n]
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(i, e)| *e = (d[i] - rho0).max(0.0) / rho0);
                 rep.dens_err = mean(&self.err, n);
             }
         }
-        rep.escapes = self.flags[..n].iter().filter(|&&f| f & integrate::ESCAPED != 0).count() as u32;
-        rep.clamps = self.flags[..n].iter().filter(|&&f| f & integrate::CLAMPED != 0).count() as u32;
+        rep.escapes = self.flags[..n]
+            .iter()
+            .filter(|&&f| f & integrate::ESCAPED != 0)
+            .count() as u32;
+        rep.clamps = self.flags[..n]
+            .iter()
+            .filter(|&&f| f & integrate::CLAMPED != 0)
+            .count() as u32;
 
         if f.emitters && !candidates.is_empty() {
-            let (a, r) = emit::emit(&u, &self.cell_start, &statics.obstacles, candidates, &mut self.p);
+            let (a, r) = emit::emit(
+                &u,
+                &self.cell_start,
+                &statics.obstacles,
+                candidates,
+                &mut self.p,
+            );
             rep.emitted = a;
             rep.emit_blocked = r;
         }
@@ -361,7 +530,11 @@ fn apply(
 }
 
 fn mean(err: &[f32], n: usize) -> f64 {
-    if n == 0 { 0.0 } else { common::sum(&err[..n]) / n as f64 }
+    if n == 0 {
+        0.0
+    } else {
+        common::sum(&err[..n]) / n as f64
+    }
 }
 
 /// Sorts boundary positions by cell (stable) and returns them with their `cell_start`.

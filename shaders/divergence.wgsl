@@ -1,0 +1,67 @@
+// divergence.wgsl (stage `divergence`): one Jacobi iteration of the DFSPH divergence solve.
+// Drho/Dt = sum_j m (v_i - v_j).gradW_ij + sum_k Psi_k v_i.gradW_ik (static walls), only for
+// particles with at least MIN_DIVERGENCE_NEIGHBORS fluid neighbours; kappa_v += omega Drho/Dt
+// alpha / dt, projected to >= 0; pr = applied increment / rho; err = the complementarity
+// residual times dt / rho0. Reads: u, g, pos, cell_start, bpos, bstart, vel, nbr, s.x, s.y.
+// Writes: warm.y (kappa_v), s.z (pr), s.w (err). CPU twin: cpu::divergence.
+
+@group(0) @binding(0) var<uniform> u: SimUniforms;
+@group(0) @binding(1) var<uniform> g: GpuParams;
+@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(4) var<storage, read> bpos: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> bstart: array<u32>;
+@group(0) @binding(6) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read> nbr: array<u32>;
+@group(0) @binding(8) var<storage, read_write> s: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> warm: array<vec2<f32>>;
+
+@compute @workgroup_size(256)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if (i >= u.n) {
+        return;
+    }
+    let x = pos[i].xyz;
+    let vi = vel[i].xyz;
+    let c = cell_coord(u, x);
+    let h2 = u.h * u.h;
+    let m = u.mass;
+    var drho = 0.0;
+    if (nbr[i] >= g.min_div_nbr) {
+        for (var dz = 0u; dz < 3u; dz++) {
+            for (var dy = 0u; dy < 3u; dy++) {
+                let first = row_first(u, c, dy, dz);
+                for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
+                    let d = x - pos[j].xyz;
+                    let r2 = dot(d, d);
+                    if (r2 < h2) {
+                        drho += m * dot(vi - vel[j].xyz, cubic_grad(u, g, d, sqrt(r2)));
+                    }
+                }
+            }
+        }
+        for (var dz = 0u; dz < 3u; dz++) {
+            for (var dy = 0u; dy < 3u; dy++) {
+                let first = row_first(u, c, dy, dz);
+                for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
+                    let q = bpos[k];
+                    let d = x - q.xyz;
+                    let r2 = dot(d, d);
+                    if (r2 < h2) {
+                        drho += q.w * dot(vi, cubic_grad(u, g, d, sqrt(r2)));
+                    }
+                }
+            }
+        }
+    }
+    var si = s[i];
+    var w = warm[i];
+    let old = w.y;
+    let new_k = max(old + g.omega * drho * si.y / u.dt, 0.0);
+    w.y = new_k;
+    si.z = (new_k - old) / si.x;
+    si.w = select(max(drho, 0.0), abs(drho), old > 0.0) * u.dt * g.inv_rho0;
+    warm[i] = w;
+    s[i] = si;
+}

@@ -1,0 +1,124 @@
+// integrate.wgsl (stage `integrate`): semi-implicit Euler in two halves selected by u.flags.
+// KICK: v += dt (g + a) (a only with FLAG_ACCEL); for DFSPH the kick is fused with the density
+// solve's warm start (pr = kappa / rho, own index, as cpu/mod.rs does right after the kick).
+// DRIFT: the optional speed clamp, x += dt v, then the escape guard: outside the domain box or
+// inside an obstacle, project back onto the surface and remove the outward velocity; each
+// correction is counted (ctrl.escapes, ctrl.clamps: integer atomics, exact).
+// Reads: u, obstacles, accel, warm.x. Writes: vel, pos (xyz; w kept), flags, s.z, ctrl.
+// CPU twin: cpu::integrate.
+
+@group(0) @binding(0) var<uniform> u: SimUniforms;
+@group(0) @binding(1) var<uniform> g: GpuParams;
+@group(0) @binding(2) var<storage, read> obstacles: array<Obstacle>;
+@group(0) @binding(3) var<storage, read> accel: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> warm: array<vec2<f32>>;
+@group(0) @binding(5) var<storage, read_write> vel: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> flags: array<u32>;
+@group(0) @binding(8) var<storage, read_write> s: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> ctrl: array<atomic<u32>>;
+
+const ESCAPED: u32 = 1u;
+const CLAMPED: u32 = 2u;
+
+fn max3(q: vec3<f32>) -> f32 {
+    return max(max(q.x, q.y), q.z);
+}
+
+// Signed distance to obstacle o (scene.rs Obstacle::sdf).
+fn sdf(o: Obstacle, p: vec3<f32>) -> f32 {
+    if (o.kind == 0u) {
+        let lo = o.a.xyz;
+        let hi = o.b.xyz;
+        let c = (lo + hi) * 0.5;
+        let e = (hi - lo) * 0.5;
+        let q = abs(p - c) - e;
+        return length(max(q, vec3<f32>(0.0))) + min(max3(q), 0.0);
+    }
+    return length(p - o.a.xyz) - o.a.w;
+}
+
+// Outward unit normal by central differences (scene.rs Obstacle::normal).
+fn sdf_normal(o: Obstacle, p: vec3<f32>) -> vec3<f32> {
+    let e = 1e-4;
+    let gr = vec3<f32>(
+        sdf(o, p + vec3<f32>(e, 0.0, 0.0)) - sdf(o, p - vec3<f32>(e, 0.0, 0.0)),
+        sdf(o, p + vec3<f32>(0.0, e, 0.0)) - sdf(o, p - vec3<f32>(0.0, e, 0.0)),
+        sdf(o, p + vec3<f32>(0.0, 0.0, e)) - sdf(o, p - vec3<f32>(0.0, 0.0, e)),
+    );
+    let l = length(gr);
+    if (l > 0.0) {
+        return gr * (1.0 / l);
+    }
+    return vec3<f32>(0.0, 0.0, 1.0);
+}
+
+@compute @workgroup_size(256)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if (i >= u.n) {
+        return;
+    }
+    let v4 = vel[i];
+    var v = v4.xyz;
+    var f = 0u;
+    let dt = u.dt;
+    if ((u.flags & FLAG_KICK) != 0u) {
+        var a = vec3<f32>(u.g_x, u.g_y, u.g_z);
+        if ((u.flags & FLAG_ACCEL) != 0u) {
+            a = a + accel[i].xyz;
+        }
+        v += a * dt;
+        if (u.method == 0u && (u.flags & FLAG_DRIFT) == 0u) {
+            var si = s[i];
+            si.z = warm[i].x / si.x;
+            s[i] = si;
+        }
+    }
+    if ((u.flags & FLAG_DRIFT) != 0u) {
+        if (u.max_speed > 0.0) {
+            let sp = length(v);
+            if (sp > u.max_speed) {
+                v *= u.max_speed / sp;
+                f |= CLAMPED;
+            }
+        }
+        let p4 = pos[i];
+        var x = p4.xyz + v * dt;
+        let lo = vec3<f32>(u.dmin_x, u.dmin_y, u.dmin_z);
+        let hi = vec3<f32>(u.dmax_x, u.dmax_y, u.dmax_z);
+        for (var ax = 0u; ax < 3u; ax++) {
+            if (x[ax] < lo[ax]) {
+                x[ax] = lo[ax];
+                v[ax] = max(v[ax], 0.0);
+                f |= ESCAPED;
+            } else if (x[ax] > hi[ax]) {
+                x[ax] = hi[ax];
+                v[ax] = min(v[ax], 0.0);
+                f |= ESCAPED;
+            }
+        }
+        for (var k = 0u; k < g.n_obstacles; k++) {
+            let o = obstacles[k];
+            let sd = sdf(o, x);
+            if (sd < 0.0) {
+                let nrm = sdf_normal(o, x);
+                x -= nrm * sd;
+                let vn = dot(v, nrm);
+                if (vn < 0.0) {
+                    v -= nrm * vn;
+                }
+                f |= ESCAPED;
+            }
+        }
+        pos[i] = vec4<f32>(x, p4.w);
+        if ((f & ESCAPED) != 0u) {
+            atomicAdd(&ctrl[CTRL_ESCAPES], 1u);
+        }
+        if ((f & CLAMPED) != 0u) {
+            atomicAdd(&ctrl[CTRL_CLAMPS], 1u);
+        }
+    }
+    vel[i] = vec4<f32>(v, v4.w);
+    flags[i] = f;
+}

@@ -1,0 +1,37 @@
+// sort.wgsl (stage `sort`): the stable counting sort's scatter and rank, after `cell_range`
+// has scanned the counts. `scatter`: tmp[cell_start[cell[i]] + slot[i]] = i (arrival order,
+// unstable). `rank`: a particle's place in its cell is the number of same-cell particles with a
+// smaller index, so order[cell_start[c] + rank] = i equals the CPU's stable counting sort.
+// Reads: u, cell, slot, cell_start, tmp. Writes: tmp, order. CPU twin: cpu::sort.
+
+@group(0) @binding(0) var<uniform> u: SimUniforms;
+@group(0) @binding(2) var<storage, read> cell: array<u32>;
+@group(0) @binding(3) var<storage, read> slot: array<u32>;
+@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(5) var<storage, read_write> tmp: array<u32>;
+@group(0) @binding(6) var<storage, read_write> order: array<u32>;
+
+@compute @workgroup_size(256)
+fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if (i >= u.n) {
+        return;
+    }
+    tmp[cell_start[cell[i]] + slot[i]] = i;
+}
+
+@compute @workgroup_size(256)
+fn rank(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if (i >= u.n) {
+        return;
+    }
+    let c = cell[i];
+    let a = cell_start[c];
+    let b = cell_start[c + 1u];
+    var r = 0u;
+    for (var k = a; k < b; k++) {
+        r += u32(tmp[k] < i);
+    }
+    order[a + r] = i;
+}

@@ -1,0 +1,223 @@
+//! `#[repr(C)]` Pod twins of the GPU-only structs in `shaders/common.wgsl` ([`GpuParams`],
+//! [`Control`], [`GpuObstacle`], [`ScanParams`]); `solver::SimUniforms` is the fourth shared
+//! struct. `tests/gpu_layout.rs` compares their sizes and field offsets with naga's layout.
+//! Also builds them: [`GpuParams::new`] computes the kernel constants exactly as `kernel.rs` does.
+
+use crate::cpu::pressure::JACOBI_OMEGA;
+use crate::cpu::{
+    DIVERGENCE_WARM_START, dfsph_alpha::ALPHA_EPS, divergence::MIN_DIVERGENCE_NEIGHBORS,
+    emit::CLEARANCE,
+};
+use crate::scene::{Obstacle, v3};
+use crate::solver::{SimUniforms, SolveSettings, VISC_ETA2};
+use bytemuck::{Pod, Zeroable};
+use std::f32::consts::PI;
+
+/// Twin of WGSL `GpuParams` (uniform): per-step constants the CPU derives once.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuParams {
+    /// Emitter candidates uploaded this step.
+    pub n_candidates: u32,
+    /// Enabled sink boxes.
+    pub n_sinks: u32,
+    /// Obstacles.
+    pub n_obstacles: u32,
+    /// Particle capacity.
+    pub capacity: u32,
+    /// DFSPH minimum iterations.
+    pub min_iters: u32,
+    /// DFSPH maximum iterations.
+    pub max_iters: u32,
+    /// DFSPH density tolerance (fraction).
+    pub density_tol: f32,
+    /// DFSPH divergence tolerance (fraction of ρ0 per dt).
+    pub divergence_tol: f32,
+    /// Cubic spline σ = 8/(π h³).
+    pub sigma: f32,
+    /// 1/h.
+    pub inv_h: f32,
+    /// Seed poly6 constant.
+    pub poly6: f32,
+    /// Seed spiky constant.
+    pub spiky: f32,
+    /// Seed viscosity-Laplacian constant.
+    pub visc_lap: f32,
+    /// DFSPH α threshold.
+    pub alpha_eps: f32,
+    /// Akinci cohesion constant 32/(π h⁹).
+    pub cohesion: f32,
+    /// Akinci cohesion offset h⁶/64.
+    pub cohesion_off: f32,
+    /// Jacobi relaxation ω.
+    pub omega: f32,
+    /// Divergence warm-start weight.
+    pub div_warm: f32,
+    /// Emit clearance (m).
+    pub clearance: f32,
+    /// Free-surface neighbour threshold of the divergence solve.
+    pub min_div_nbr: u32,
+    /// Viscosity regulariser η² (m²).
+    pub eta2: f32,
+    /// 2(d+2)ν.
+    pub c_visc: f32,
+    /// 1/ρ0.
+    pub inv_rho0: f32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+impl GpuParams {
+    /// The constants of a step with uniforms `u`, computed with the same expressions as the CPU
+    /// stages (`kernel.rs`, `cpu/*.rs`), so both sides use the same bits.
+    pub fn new(
+        u: &SimUniforms,
+        solve: &SolveSettings,
+        capacity: u32,
+        counts: (u32, u32, u32),
+    ) -> Self {
+        let h = u.h;
+        let m = u.mass;
+        let h3 = h * h * h;
+        let h6 = h3 * h3;
+        let scale = m * 8.0 / (PI * h * h * h * h);
+        GpuParams {
+            n_candidates: counts.0,
+            n_sinks: counts.1,
+            n_obstacles: counts.2,
+            capacity,
+            min_iters: solve.min_iters,
+            max_iters: solve.max_iters,
+            density_tol: solve.density_tol,
+            divergence_tol: solve.divergence_tol,
+            sigma: 8.0 / (PI * h * h * h),
+            inv_h: 1.0 / h,
+            poly6: 315.0 / (64.0 * PI * h6 * h3),
+            spiky: 45.0 / (PI * h6),
+            visc_lap: 45.0 / (PI * h6),
+            alpha_eps: ALPHA_EPS * scale * scale,
+            cohesion: 32.0 / (PI * h.powi(9)),
+            cohesion_off: h.powi(6) / 64.0,
+            omega: JACOBI_OMEGA,
+            div_warm: DIVERGENCE_WARM_START,
+            clearance: CLEARANCE * u.dp,
+            min_div_nbr: MIN_DIVERGENCE_NEIGHBORS,
+            eta2: VISC_ETA2 * h * h,
+            c_visc: 2.0 * (3.0 + 2.0) * u.viscosity,
+            inv_rho0: 1.0 / u.rho0,
+            _pad: 0,
+        }
+    }
+}
+
+/// Twin of WGSL `Control` (storage): solver control and the step's statistics, written by the
+/// GPU and read back once per step (64 bytes).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct Control {
+    /// Active particles after emit / sink.
+    pub n: u32,
+    /// Next particle id.
+    pub next_id: u32,
+    /// The running solve has converged.
+    pub converged: u32,
+    /// Iterations of the running solve.
+    pub iters: u32,
+    /// Divergence iterations of this step.
+    pub div_iters: u32,
+    /// Density iterations of this step.
+    pub dens_iters: u32,
+    /// Final divergence error (fraction).
+    pub div_err: f32,
+    /// Final density error (fraction).
+    pub dens_err: f32,
+    /// Escape-guard corrections.
+    pub escapes: u32,
+    /// Speed clamps.
+    pub clamps: u32,
+    /// Emitted particles.
+    pub emitted: u32,
+    /// Rejected candidates.
+    pub emit_blocked: u32,
+    /// Particles removed by sinks.
+    pub sunk: u32,
+    /// Particles with NaN/Inf state.
+    pub nonfinite: u32,
+    /// Bits of the largest speed.
+    pub v_max_bits: u32,
+    /// Bits of the largest |a| (WCSPH).
+    pub a_max_bits: u32,
+}
+
+/// Twin of WGSL `Obstacle` (storage, 48 bytes).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuObstacle {
+    /// Box: min corner. Sphere: centre (xyz) and radius (w).
+    pub a: [f32; 4],
+    /// Box: max corner.
+    pub b: [f32; 4],
+    /// 0 box, 1 sphere.
+    pub kind: u32,
+    /// Padding.
+    pub _p: [u32; 3],
+}
+
+impl GpuObstacle {
+    /// The GPU form of an obstacle (the same f32 casts as `Obstacle::sdf`).
+    pub fn new(o: &Obstacle) -> Self {
+        match o {
+            Obstacle::Box { min, max } => {
+                let (lo, hi) = (v3(min), v3(max));
+                GpuObstacle {
+                    a: lo.extend(0.0).into(),
+                    b: hi.extend(0.0).into(),
+                    kind: 0,
+                    _p: [0; 3],
+                }
+            }
+            Obstacle::Sphere { center, radius } => {
+                let c = v3(center);
+                GpuObstacle {
+                    a: c.extend(*radius as f32).into(),
+                    b: [0.0; 4],
+                    kind: 1,
+                    _p: [0; 3],
+                }
+            }
+        }
+    }
+}
+
+/// Twin of WGSL `ScanParams` (uniform, 16 bytes): one level of the multi-level scan.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct ScanParams {
+    /// Elements at this level.
+    pub n: u32,
+    /// Padding.
+    pub _pad: [u32; 3],
+}
+
+/// The smallest f32 ≥ x (so `p as f64 >= x` ⇔ `p >= up(x)` for every f32 p).
+pub fn f32_up(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x { next_up(f) } else { f }
+}
+
+/// The largest f32 ≤ x.
+pub fn f32_down(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) > x { -next_up(-f) } else { f }
+}
+
+fn next_up(f: f32) -> f32 {
+    if f.is_nan() || f == f32::INFINITY {
+        return f;
+    }
+    if f == 0.0 {
+        return f32::from_bits(1);
+    }
+    let b = f.to_bits();
+    f32::from_bits(if f > 0.0 { b + 1 } else { b - 1 })
+}

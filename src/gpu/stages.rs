@@ -1,0 +1,262 @@
+//! The stage table: every compute pipeline with its stage name, shader file, entry point and
+//! bindings, declared once here with the buffer each binding takes. Pipelines are built from it
+//! with explicit bind-group layouts and `min_binding_size`, labelled `sph.<stage>`; bind groups
+//! are built from it by resource name (`gpu::buffers`). [`Stage`] holds compiled state only.
+//!
+//! Resource names: `u`/`uk`/`ud`/`ukd` the step uniforms (base, kick, drift, kick+drift), `g` the
+//! GPU constants, `pos vel id warm` the persistent arrays of the current parity and `pos~ vel~
+//! id~ warm~` the other buffer of each ping-pong pair; the rest are single buffers.
+
+use std::collections::HashMap;
+use std::num::NonZeroU64;
+
+use super::device::GpuContext;
+use super::error::{GpuError, GpuResult};
+use super::wgsl;
+
+/// How a binding is declared in WGSL.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bind {
+    /// `var<uniform>`.
+    Uniform,
+    /// `var<storage, read>`.
+    Read,
+    /// `var<storage, read_write>`.
+    ReadWrite,
+}
+
+/// A row of the table: one pipeline.
+#[derive(Debug)]
+pub struct Row {
+    /// Unique key of the pipeline (`stage` or `stage.entry`).
+    pub key: &'static str,
+    /// The stage it belongs to (DESIGN.md vocabulary); label `sph.<stage>`, timing bucket.
+    pub stage: &'static str,
+    /// Shader file in `shaders/`.
+    pub file: &'static str,
+    /// Entry point.
+    pub entry: &'static str,
+    /// Workgroup size along x (must match `@workgroup_size`).
+    pub workgroup: u32,
+    /// (binding, declaration, resource name), group 0.
+    pub bindings: &'static [(u32, Bind, &'static str)],
+}
+
+use Bind::{Read as R, ReadWrite as W, Uniform as U};
+
+macro_rules! row {
+    ($key:literal, $stage:literal, $file:literal, $entry:literal, $wg:literal, [$($b:literal $k:ident $r:literal),* $(,)?]) => {
+        Row { key: $key, stage: $stage, file: $file, entry: $entry, workgroup: $wg, bindings: &[$(($b, $k, $r)),*] }
+    };
+}
+
+/// The table. Every pipeline stays within 8 storage buffers (checked by a test).
+pub const TABLE: &[Row] = &[
+    row!("cell_id", "cell_id", "cell_id.wgsl", "main", 256, [0 U "u", 2 R "pos", 3 W "cell", 4 W "slot", 5 W "cell_start"]),
+    row!("scan_blocks", "cell_range", "cell_range.wgsl", "scan_blocks", 256, [0 U "scan", 1 W "scan_data", 2 W "scan_sums"]),
+    row!("scan_add", "cell_range", "cell_range.wgsl", "add_block_sums", 256, [0 U "scan", 1 W "scan_data", 2 W "scan_sums"]),
+    row!("sort.scatter", "sort", "sort.wgsl", "scatter", 256, [0 U "u", 2 R "cell", 3 R "slot", 4 R "cell_start", 5 W "tmp"]),
+    row!("sort.rank", "sort", "sort.wgsl", "rank", 256, [0 U "u", 2 R "cell", 4 R "cell_start", 5 W "tmp", 6 W "order"]),
+    row!("reorder.pv", "reorder", "reorder.wgsl", "reorder_pv", 256, [0 U "u", 2 R "order", 3 R "pos", 4 R "vel", 5 W "pos~", 6 W "vel~"]),
+    row!("reorder.iw", "reorder", "reorder.wgsl", "reorder_iw", 256, [0 U "u", 2 R "order", 7 R "id", 8 R "warm", 9 W "id~", 10 W "warm~"]),
+    row!("density", "density", "density.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "id", 7 W "s", 8 W "nbr"]),
+    row!("dfsph_alpha", "dfsph_alpha", "dfsph_alpha.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 W "s", 7 W "warm"]),
+    row!("divergence", "divergence", "divergence.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "vel", 7 R "nbr", 8 W "s", 9 W "warm"]),
+    row!("pressure", "pressure", "pressure.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "vel", 8 W "s", 9 W "warm"]),
+    row!("wall_pressure.total", "wall_pressure", "wall_pressure.wgsl", "total", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "s", 6 W "bpr"]),
+    row!("wall_pressure.increment", "wall_pressure", "wall_pressure.wgsl", "increment", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "s", 6 W "bpr"]),
+    row!("pressure_accel", "pressure_accel", "pressure_accel.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "s", 7 R "bpr", 8 W "vel", 9 W "amag"]),
+    row!("viscosity", "viscosity", "viscosity.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "vel", 5 R "s", 6 W "accel"]),
+    row!("surface_normal", "surface_normal", "surface_normal.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 5 R "s", 6 W "normal"]),
+    row!("surface_tension.set", "surface_tension", "surface_tension.wgsl", "set_accel", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 5 R "s", 6 R "normal", 7 W "accel"]),
+    row!("surface_tension.add", "surface_tension", "surface_tension.wgsl", "add_accel", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 5 R "s", 6 R "normal", 7 W "accel"]),
+    row!("seed_forces", "seed_forces", "seed_forces.wgsl", "main", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "id", 7 R "vel", 8 R "s", 9 W "accel"]),
+    row!("integrate.kick", "integrate", "integrate.wgsl", "main", 256,
+        [0 U "uk", 1 U "g", 2 R "obstacles", 3 R "accel", 4 R "warm", 5 W "vel", 6 W "pos", 7 W "flags", 8 W "s", 9 W "ctrl"]),
+    row!("integrate.drift", "integrate", "integrate.wgsl", "main", 256,
+        [0 U "ud", 1 U "g", 2 R "obstacles", 3 R "accel", 4 R "warm", 5 W "vel", 6 W "pos", 7 W "flags", 8 W "s", 9 W "ctrl"]),
+    row!("integrate.seed", "integrate", "integrate.wgsl", "main", 256,
+        [0 U "ukd", 1 U "g", 2 R "obstacles", 3 R "accel", 4 R "warm", 5 W "vel", 6 W "pos", 7 W "flags", 8 W "s", 9 W "ctrl"]),
+    row!("reduce.err", "reduce", "reduce.wgsl", "sum_err", 256, [0 U "u", 2 R "s", 4 W "partials"]),
+    row!("reduce.excess", "reduce", "reduce.wgsl", "sum_excess", 256, [0 U "u", 2 R "s", 3 R "amag", 4 W "partials", 5 W "ctrl"]),
+    row!("control.init", "control", "control.wgsl", "solve_init", 1, [0 U "u", 3 W "ctrl", 4 W "args"]),
+    row!("control.div", "control", "control.wgsl", "check_div", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
+    row!("control.dens", "control", "control.wgsl", "check_dens", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
+    row!("control.finish", "control", "control.wgsl", "finish_err", 256, [0 U "u", 2 R "partials", 3 W "ctrl"]),
+    row!("check", "check", "check.wgsl", "main", 256, [0 U "u", 2 R "pos", 3 R "vel", 4 W "ctrl"]),
+    row!("emit.test", "emit", "emit.wgsl", "test", 256,
+        [0 U "u", 1 U "g", 2 R "cand", 3 R "cell_start", 4 R "obstacles", 5 W "cand_ok", 6 W "pos"]),
+    row!("emit.commit", "emit", "emit.wgsl", "commit", 1,
+        [1 U "g", 2 R "cand", 5 W "cand_ok", 6 W "pos", 7 W "vel", 8 W "id", 9 W "warm", 10 W "ctrl"]),
+    row!("sink.flag", "sink", "sink.wgsl", "flag", 256, [1 U "g", 2 R "sinks", 3 R "pos", 7 W "keep", 8 W "ctrl"]),
+    row!("sink.move_pv", "sink", "sink.wgsl", "move_pv", 256, [3 R "pos", 4 R "vel", 5 W "pos~", 6 W "vel~", 7 W "keep", 8 W "ctrl"]),
+    row!("sink.move_iw", "sink", "sink.wgsl", "move_iw", 256, [7 W "keep", 8 W "ctrl", 9 R "id", 10 R "warm", 11 W "id~", 12 W "warm~"]),
+    row!("sink.finish", "sink", "sink.wgsl", "finish", 1, [7 W "keep", 8 W "ctrl"]),
+];
+
+/// Smallest size one binding of resource `name` may have (one element, or the whole struct).
+pub fn min_size(name: &str) -> u64 {
+    let base = name.trim_end_matches('~');
+    match base {
+        "u" | "uk" | "ud" | "ukd" => std::mem::size_of::<crate::solver::SimUniforms>() as u64,
+        "g" => std::mem::size_of::<super::layout::GpuParams>() as u64,
+        "scan" => std::mem::size_of::<super::layout::ScanParams>() as u64,
+        "ctrl" => std::mem::size_of::<super::layout::Control>() as u64,
+        "obstacles" => std::mem::size_of::<super::layout::GpuObstacle>() as u64,
+        "args" => 48,
+        "pos" | "vel" | "s" | "bpos" | "accel" | "normal" | "cand" | "sinks" => 16,
+        "warm" => 8,
+        _ => 4,
+    }
+}
+
+/// Look a row up by key.
+pub fn row(key: &str) -> GpuResult<&'static Row> {
+    TABLE
+        .iter()
+        .find(|r| r.key == key)
+        .ok_or_else(|| GpuError::Validation {
+            label: format!("sph.{key}"),
+            message: "no such pipeline in the stage table".into(),
+        })
+}
+
+/// A compiled pipeline: its row, bind-group layout and pipeline.
+#[derive(Debug)]
+pub struct Stage {
+    /// The table row.
+    pub row: &'static Row,
+    /// The layout, from the table.
+    pub layout: wgpu::BindGroupLayout,
+    /// The pipeline.
+    pub pipeline: wgpu::ComputePipeline,
+    /// `sph.<stage>`.
+    pub label: String,
+}
+
+impl Stage {
+    /// Build one row with pipeline-overridable constants (WGSL `override`).
+    pub fn build(
+        ctx: &GpuContext,
+        row: &'static Row,
+        constants: &[(&str, f64)],
+    ) -> GpuResult<Self> {
+        let label = format!("sph.{}", row.stage);
+        let src = wgsl::file(row.file).ok_or_else(|| GpuError::Validation {
+            label: label.clone(),
+            message: format!("missing shader file {}", row.file),
+        })?;
+        let module = ctx.create_shader(&label, &wgsl::parts(row.file, src))?;
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = row
+            .bindings
+            .iter()
+            .map(|&(binding, kind, res)| {
+                let ty = match kind {
+                    Bind::Uniform => wgpu::BufferBindingType::Uniform,
+                    Bind::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                    Bind::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                };
+                wgpu::BindGroupLayoutEntry {
+                    binding,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty,
+                        has_dynamic_offset: false,
+                        min_binding_size: NonZeroU64::new(min_size(res)),
+                    },
+                    count: None,
+                }
+            })
+            .collect();
+        let (layout, pipeline) = ctx.scoped(&label, || {
+            let layout = ctx
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some(&label),
+                    entries: &entries,
+                });
+            let pl = ctx
+                .device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(&label),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+            let pipeline = ctx
+                .device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(&label),
+                    layout: Some(&pl),
+                    module: &module,
+                    entry_point: Some(row.entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants,
+                        zero_initialize_workgroup_memory: true,
+                    },
+                    cache: None,
+                });
+            (layout, pipeline)
+        })?;
+        Ok(Self {
+            row,
+            layout,
+            pipeline,
+            label,
+        })
+    }
+}
+
+/// Every pipeline of the table, built once.
+#[derive(Debug)]
+pub struct Pipelines {
+    /// By row key.
+    pub by_key: HashMap<&'static str, Stage>,
+    /// Elements per scan workgroup (256 × `SCAN_PER_THREAD`).
+    pub scan_block: u32,
+    /// Largest workgroup count per dispatch dimension.
+    pub max_groups_per_dim: u32,
+}
+
+/// Default elements per scan thread (block of 8192).
+pub const DEFAULT_SCAN_PER_THREAD: u32 = 32;
+
+impl Pipelines {
+    /// Compile the whole table.
+    pub fn new(ctx: &GpuContext) -> GpuResult<Self> {
+        let per_thread = DEFAULT_SCAN_PER_THREAD;
+        let mut by_key = HashMap::new();
+        for r in TABLE {
+            let constants: &[(&str, f64)] = if r.file == "cell_range.wgsl" {
+                &[("SCAN_PER_THREAD", per_thread as f64)]
+            } else {
+                &[]
+            };
+            by_key.insert(r.key, Stage::build(ctx, r, constants)?);
+        }
+        Ok(Self {
+            by_key,
+            scan_block: 256 * per_thread,
+            max_groups_per_dim: ctx.report.limits.max_compute_workgroups_per_dimension,
+        })
+    }
+
+    /// The pipeline of a row.
+    pub fn get(&self, key: &str) -> GpuResult<&Stage> {
+        self.by_key.get(key).ok_or_else(|| GpuError::Validation {
+            label: format!("sph.{key}"),
+            message: "pipeline not built".into(),
+        })
+    }
+}

@@ -1,0 +1,76 @@
+//! Shared helpers of the GPU tests: the adapter (a missing one fails under SPH_REQUIRE_GPU=1),
+//! scenes, and the named tolerances.
+#![allow(dead_code)]
+
+use sph_fluid::cpu::CpuSolver;
+use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuSolver};
+use sph_fluid::particles::Particles;
+use sph_fluid::solver::{Simulation, Statics};
+use sph_fluid::Scene;
+
+/// Relative tolerance of a float stage after one application, against the field's largest
+/// magnitude (GPU FMA contraction and reassociation differ from the CPU in the last bits).
+pub const STAGE_REL_TOL: f64 = 1e-5;
+
+/// A device on any adapter (lavapipe in CI), or None when there is none and SPH_REQUIRE_GPU is
+/// not set (then the test is skipped with a message). Under SPH_REQUIRE_GPU=1 no adapter fails.
+pub fn ctx() -> Option<GpuContext> {
+    match GpuContext::new(AdapterPolicy::Auto) {
+        Ok(c) => {
+            eprintln!("GPU test adapter: {} ({:?}, {:?})", c.report.name, c.report.backend, c.report.device_type);
+            Some(c)
+        }
+        Err(e) => {
+            if std::env::var("SPH_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("SPH_REQUIRE_GPU=1 but no GPU adapter: {e}");
+            }
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+    }
+}
+
+/// Statics and initial particles of a scene, as Simulation builds them.
+pub fn setup(scene: Scene) -> (Simulation, Statics, Particles) {
+    let mut got = None;
+    let sim = Simulation::with_backend(scene, |s, p| {
+        got = Some((s.clone(), p.clone()));
+        Box::new(CpuSolver::new(s, p))
+    });
+    let (s, p) = got.expect("with_backend calls make");
+    (sim, s, p)
+}
+
+/// Both backends on the same statics and particles.
+pub fn pair(scene: Scene) -> Option<(Simulation, CpuSolver, GpuSolver)> {
+    let c = ctx()?;
+    let (sim, statics, p) = setup(scene);
+    let cpu = CpuSolver::new(&statics, p.clone());
+    let gpu = GpuSolver::new(c, &statics, &p).expect("GPU solver");
+    Some((sim, cpu, gpu))
+}
+
+/// Largest |a - b| over the largest |b| (the field's scale); fails above `tol`, dumping both.
+pub fn assert_close(name: &str, gpu: &[f32], cpu: &[f32], tol: f64) {
+    assert_eq!(gpu.len(), cpu.len(), "{name}: lengths");
+    let scale = cpu.iter().fold(0.0f64, |m, &x| m.max((x as f64).abs())).max(1e-30);
+    let mut worst = (0.0f64, 0usize);
+    for (i, (&g, &c)) in gpu.iter().zip(cpu).enumerate() {
+        let e = ((g as f64) - (c as f64)).abs() / scale;
+        if !(e <= worst.0) {
+            worst = (e, i);
+        }
+    }
+    eprintln!("{name}: worst relative difference {:.3e} at {} (scale {scale:.3e})", worst.0, worst.1);
+    if !(worst.0 <= tol) {
+        let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+        let _ = std::fs::write(dir.join(format!("{name}.gpu.txt")), format!("{gpu:?}"));
+        let _ = std::fs::write(dir.join(format!("{name}.cpu.txt")), format!("{cpu:?}"));
+        panic!("{name}: GPU differs from CPU by {:.3e} (> {tol:e}) at {}: gpu {} cpu {}", worst.0, worst.1, gpu[worst.1], cpu[worst.1]);
+    }
+}
+
+/// Flattens vec4s to xyz floats.
+pub fn xyz(v: &[glam::Vec4]) -> Vec<f32> {
+    v.iter().flat_map(|a| [a.x, a.y, a.z]).collect()
+}

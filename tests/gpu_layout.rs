@@ -1,0 +1,175 @@
+//! Offline checks of the WGSL (naga, no device): every stage parses and validates, every Rust
+//! `Pod` struct shared with WGSL has the WGSL's size and field offsets, and the stage table
+//! keeps each pipeline within 8 storage buffers with bindings that exist in its shader.
+
+use sph_fluid::gpu::layout::{Control, GpuObstacle, GpuParams, ScanParams};
+use sph_fluid::gpu::stages::{Bind, TABLE};
+use sph_fluid::gpu::wgsl;
+use sph_fluid::solver::SimUniforms;
+
+#[test]
+fn every_stage_validates() {
+    let mut bad = Vec::new();
+    for (name, src) in wgsl::FILES {
+        if let Err(e) = wgsl::validate(name, src) {
+            bad.push(format!("{name}: {e}"));
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// Offsets of the fields of a `#[repr(C)]` value, computed from field addresses.
+macro_rules! offsets {
+    ($t:ty, [$($f:ident),* $(,)?]) => {{
+        let v: $t = bytemuck::Zeroable::zeroed();
+        let base = &v as *const $t as usize;
+        vec![$((stringify!($f).to_string(), (&v.$f as *const _ as usize - base) as u32)),*]
+    }};
+}
+
+fn check(name: &str, size: usize, rust: Vec<(String, u32)>) {
+    let l = wgsl::struct_layout(wgsl::COMMON, name).expect("reflect");
+    assert_eq!(
+        l.size as usize, size,
+        "{name}: WGSL size {} vs Rust {size}",
+        l.size
+    );
+    assert_eq!(l.members, rust, "{name}: member offsets differ");
+}
+
+#[test]
+fn sim_uniforms_layout_matches_wgsl() {
+    let rust = offsets!(
+        SimUniforms,
+        [
+            origin_x,
+            origin_y,
+            origin_z,
+            cell,
+            nx,
+            ny,
+            nz,
+            n_cells,
+            dmin_x,
+            dmin_y,
+            dmin_z,
+            dp,
+            dmax_x,
+            dmax_y,
+            dmax_z,
+            h,
+            g_x,
+            g_y,
+            g_z,
+            dt,
+            n,
+            n_boundary,
+            method,
+            flags,
+            mass,
+            rho0,
+            viscosity,
+            xsph,
+            surface_tension,
+            stiffness,
+            max_speed,
+            seed_cap,
+            step,
+            _pad
+        ]
+    );
+    check("SimUniforms", std::mem::size_of::<SimUniforms>(), rust);
+}
+
+#[test]
+fn gpu_params_layout_matches_wgsl() {
+    let rust = offsets!(
+        GpuParams,
+        [
+            n_candidates,
+            n_sinks,
+            n_obstacles,
+            capacity,
+            min_iters,
+            max_iters,
+            density_tol,
+            divergence_tol,
+            sigma,
+            inv_h,
+            poly6,
+            spiky,
+            visc_lap,
+            alpha_eps,
+            cohesion,
+            cohesion_off,
+            omega,
+            div_warm,
+            clearance,
+            min_div_nbr,
+            eta2,
+            c_visc,
+            inv_rho0,
+            _pad
+        ]
+    );
+    check("GpuParams", std::mem::size_of::<GpuParams>(), rust);
+}
+
+#[test]
+fn control_layout_matches_wgsl() {
+    let rust = offsets!(
+        Control,
+        [
+            n,
+            next_id,
+            converged,
+            iters,
+            div_iters,
+            dens_iters,
+            div_err,
+            dens_err,
+            escapes,
+            clamps,
+            emitted,
+            emit_blocked,
+            sunk,
+            nonfinite,
+            v_max_bits,
+            a_max_bits
+        ]
+    );
+    check("Control", std::mem::size_of::<Control>(), rust);
+}
+
+#[test]
+fn obstacle_and_scan_layouts_match_wgsl() {
+    let l = wgsl::struct_layout(wgsl::COMMON, "Obstacle").expect("reflect");
+    assert_eq!(l.size as usize, std::mem::size_of::<GpuObstacle>());
+    let o = offsets!(GpuObstacle, [a, b, kind]);
+    assert_eq!(&l.members[..3], &o[..]);
+    let l = wgsl::struct_layout(wgsl::COMMON, "ScanParams").expect("reflect");
+    assert_eq!(l.size as usize, std::mem::size_of::<ScanParams>());
+    assert_eq!(l.members[0], ("n".to_string(), 0));
+}
+
+#[test]
+fn stage_table_within_default_limits() {
+    for r in TABLE {
+        let storage = r.bindings.iter().filter(|b| b.1 != Bind::Uniform).count();
+        assert!(storage <= 8, "{} uses {storage} storage buffers", r.key);
+        let src = wgsl::file(r.file).expect("file");
+        assert!(
+            src.contains(&format!("fn {}(", r.entry)),
+            "{}: no entry {}",
+            r.key,
+            r.entry
+        );
+        for (b, _, _) in r.bindings {
+            assert!(
+                src.contains(&format!("@binding({b})")),
+                "{}: binding {b} not declared",
+                r.key
+            );
+        }
+    }
+}
