@@ -2,11 +2,15 @@
 //!
 //! `sph_bench validate <hydrostatic|dam-break> [--solver dfsph|wcsph|seed] [--backend cpu]
 //! [--resolution N] [--json]` runs one validation case and prints its metrics and pass/fail.
+//! `sph_bench scale [--backend gpu|cpu] [--sizes 100000,1000000] [--solver wcsph] [--steps N]
+//! [--json]` reports ms per step per size (GPU: stage shares from pass timestamps, DFSPH
+//! iterations, GPU bytes per particle, estimated DRAM traffic over a measured copy bandwidth).
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 use sph_fluid::Method;
+use sph_fluid::gpu::BackendChoice;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use std::time::Instant;
 
@@ -28,8 +32,19 @@ enum Case {
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
 enum Backend {
+    Auto,
     Cpu,
     Gpu,
+}
+
+impl Backend {
+    fn choice(self) -> BackendChoice {
+        match self {
+            Backend::Auto => BackendChoice::Auto,
+            Backend::Cpu => BackendChoice::Cpu,
+            Backend::Gpu => BackendChoice::Gpu,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -63,6 +78,27 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Time steps at several particle counts (a benchmark, not a test).
+    Scale {
+        /// Backend.
+        #[arg(long, value_enum, default_value = "gpu")]
+        backend: Backend,
+        /// Particle counts (approximate: the scene fills a lattice block).
+        #[arg(long, value_delimiter = ',', default_value = "100000,1000000")]
+        sizes: Vec<usize>,
+        /// Solver method.
+        #[arg(long, default_value = "wcsph")]
+        solver: String,
+        /// Timed steps per size (after warm-up).
+        #[arg(long, default_value_t = 50)]
+        steps: usize,
+        /// DFSPH density tolerance (%).
+        #[arg(long)]
+        density_tol: Option<f64>,
+        /// Print one JSON object per size.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// A target: (metric, limit) with `value <= limit` passing.
@@ -85,9 +121,6 @@ fn main() -> Result<()> {
             duration,
             json,
         } => {
-            if backend == Backend::Gpu {
-                bail!("the GPU backend is not built yet (issue: GPU backend); use --backend cpu");
-            }
             let Some(method) = Method::parse(&solver) else {
                 bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
             };
@@ -101,6 +134,12 @@ fn main() -> Result<()> {
                 density_tol_pct: density_tol,
                 c0,
                 seed_cap,
+                backend: backend.choice(),
+            };
+            let backend_name = match backend {
+                Backend::Auto => "auto",
+                Backend::Cpu => "cpu",
+                Backend::Gpu => "gpu",
             };
             let t0 = Instant::now();
             let (value, targets, pass) = match case {
@@ -138,7 +177,7 @@ fn main() -> Result<()> {
             };
             if json {
                 let mut obj = json!({
-                    "case": name, "solver": method.name(), "backend": "cpu", "resolution": res,
+                    "case": name, "solver": method.name(), "backend": backend_name, "resolution": res,
                     "wall_s": wall, "pass": pass,
                 });
                 if let (Some(o), Some(v)) = (obj.as_object_mut(), value.as_object()) {
@@ -171,6 +210,20 @@ fn main() -> Result<()> {
             if !pass {
                 std::process::exit(1);
             }
+        }
+        Cmd::Scale {
+            backend,
+            sizes,
+            solver,
+            steps,
+            density_tol,
+            json,
+        } => {
+            let Some(method) = Method::parse(&solver) else {
+                bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
+            };
+            sph_fluid::bench::run(backend.choice(), &sizes, method, steps, density_tol, json)
+                .map_err(anyhow::Error::msg)?;
         }
     }
     Ok(())

@@ -112,7 +112,7 @@ pub fn front_and_height(sim: &mut Simulation) -> (f64, f64) {
 
 /// Runs the case.
 pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::SolverError> {
-    let mut sim = Simulation::new(scene(cfg));
+    let mut sim = cfg.simulation(scene(cfg))?;
     let n0 = sim.len();
     let g = 9.81f64;
     let mut fronts = vec![(0.0, 1.0)];

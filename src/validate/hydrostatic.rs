@@ -128,12 +128,16 @@ pub fn run(
     cfg: &CaseConfig,
     t_end: f64,
 ) -> Result<(HydroResult, Simulation), crate::solver::SolverError> {
-    let mut sim = Simulation::new(scene(cfg));
+    let mut sim = cfg.simulation(scene(cfg))?;
     let mut slabs = Slabs::default();
     let from = t_end - AVERAGE_OVER.min(0.25 * t_end);
     sim.run_until(t_end, |s, st| {
         if st.t >= from {
             slabs.add(s);
+        }
+        if st.t + 2.0 * st.dt >= from {
+            // the GPU then copies the next frame inside that step's own submit
+            s.request_frame();
         }
     })?;
     let mut r = measure(&mut sim);

@@ -21,6 +21,9 @@ pub struct CaseConfig {
     pub c0: Option<f64>,
     /// Seed neighbour cap override.
     pub seed_cap: Option<i64>,
+    /// The backend to run on.
+    #[serde(skip)]
+    pub backend: crate::gpu::BackendChoice,
 }
 
 impl CaseConfig {
@@ -32,7 +35,18 @@ impl CaseConfig {
             density_tol_pct: None,
             c0: None,
             seed_cap: None,
+            backend: crate::gpu::BackendChoice::Cpu,
         }
+    }
+
+    /// A simulation of `scene` on this config's backend.
+    pub fn simulation(
+        &self,
+        scene: crate::Scene,
+    ) -> Result<crate::Simulation, crate::solver::SolverError> {
+        let choice = self.backend;
+        crate::Simulation::try_with_backend(scene, |s, p| crate::gpu::make_backend(choice, s, p))
+            .map_err(|e| crate::solver::SolverError::Backend(e.to_string()))
     }
 
     /// The parameter overrides this config implies (beyond spacing and solver).

@@ -2,11 +2,11 @@
 //! scenes, and the named tolerances.
 #![allow(dead_code)]
 
+use sph_fluid::Scene;
 use sph_fluid::cpu::CpuSolver;
 use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuSolver};
 use sph_fluid::particles::Particles;
 use sph_fluid::solver::{Simulation, Statics};
-use sph_fluid::Scene;
 
 /// Relative tolerance of a float stage after one application, against the field's largest
 /// magnitude (GPU FMA contraction and reassociation differ from the CPU in the last bits).
@@ -17,7 +17,10 @@ pub const STAGE_REL_TOL: f64 = 1e-5;
 pub fn ctx() -> Option<GpuContext> {
     match GpuContext::new(AdapterPolicy::Auto) {
         Ok(c) => {
-            eprintln!("GPU test adapter: {} ({:?}, {:?})", c.report.name, c.report.backend, c.report.device_type);
+            eprintln!(
+                "GPU test adapter: {} ({:?}, {:?})",
+                c.report.name, c.report.backend, c.report.device_type
+            );
             Some(c)
         }
         Err(e) => {
@@ -53,7 +56,10 @@ pub fn pair(scene: Scene) -> Option<(Simulation, CpuSolver, GpuSolver)> {
 /// Largest |a - b| over the largest |b| (the field's scale); fails above `tol`, dumping both.
 pub fn assert_close(name: &str, gpu: &[f32], cpu: &[f32], tol: f64) {
     assert_eq!(gpu.len(), cpu.len(), "{name}: lengths");
-    let scale = cpu.iter().fold(0.0f64, |m, &x| m.max((x as f64).abs())).max(1e-30);
+    let scale = cpu
+        .iter()
+        .fold(0.0f64, |m, &x| m.max((x as f64).abs()))
+        .max(1e-30);
     let mut worst = (0.0f64, 0usize);
     for (i, (&g, &c)) in gpu.iter().zip(cpu).enumerate() {
         let e = ((g as f64) - (c as f64)).abs() / scale;
@@ -61,12 +67,18 @@ pub fn assert_close(name: &str, gpu: &[f32], cpu: &[f32], tol: f64) {
             worst = (e, i);
         }
     }
-    eprintln!("{name}: worst relative difference {:.3e} at {} (scale {scale:.3e})", worst.0, worst.1);
+    eprintln!(
+        "{name}: worst relative difference {:.3e} at {} (scale {scale:.3e})",
+        worst.0, worst.1
+    );
     if !(worst.0 <= tol) {
         let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
         let _ = std::fs::write(dir.join(format!("{name}.gpu.txt")), format!("{gpu:?}"));
         let _ = std::fs::write(dir.join(format!("{name}.cpu.txt")), format!("{cpu:?}"));
-        panic!("{name}: GPU differs from CPU by {:.3e} (> {tol:e}) at {}: gpu {} cpu {}", worst.0, worst.1, gpu[worst.1], cpu[worst.1]);
+        panic!(
+            "{name}: GPU differs from CPU by {:.3e} (> {tol:e}) at {}: gpu {} cpu {}",
+            worst.0, worst.1, gpu[worst.1], cpu[worst.1]
+        );
     }
 }
 

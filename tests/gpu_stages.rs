@@ -1,0 +1,553 @@
+//! Per-stage parity of the GPU shaders with their CPU twins on identical inputs (lavapipe in
+//! CI): integer stages exactly, the stable sort exactly, float stages within STAGE_REL_TOL.
+//! Each test builds a moving dam-break state on the CPU, uploads a stage's inputs, runs that one
+//! GPU stage and compares its outputs with the CPU stage's.
+
+mod common;
+
+use common::{STAGE_REL_TOL, assert_close, ctx, setup, xyz};
+use glam::Vec4;
+use sph_fluid::Method;
+use sph_fluid::cpu::common::Set;
+use sph_fluid::cpu::{self, CpuSolver};
+use sph_fluid::gpu::GpuSolver;
+use sph_fluid::solver::{
+    Backend, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms, SolveSettings, Statics,
+};
+use sph_fluid::validate::{CaseConfig, dam_break};
+
+struct Fx {
+    cpu: CpuSolver,
+    gpu: GpuSolver,
+    u: SimUniforms,
+    solve: SolveSettings,
+    statics: Statics,
+    n: usize,
+    nb: usize,
+}
+
+/// A dam break (a/dp = 12) advanced 15 CPU steps, the GPU solver built on the same state, and
+/// the CPU grid + density of the next step.
+fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
+    let c = ctx()?;
+    let (sim, statics, p) = setup(dam_break::scene(&CaseConfig::new(method, 12)));
+    let mut cpu = CpuSolver::new(&statics, p);
+    let dt = (sim.adaptive_dt()).min(1e-3) as f32;
+    let mut u = sim.uniforms(dt);
+    tweak(&mut u);
+    let solve = SolveSettings {
+        density_tol: 5e-4,
+        divergence_tol: 1e-3,
+        min_iters: 2,
+        max_iters: 100,
+    };
+    let f = sim.features();
+    for k in 0..15 {
+        let mut uk = u;
+        uk.step = k;
+        let r = cpu.step(&uk, &f, &solve, &statics, &[], &[]);
+        assert!(r.finite);
+    }
+    let gpu = GpuSolver::new(c, &statics, cpu.particles()).expect("GPU solver");
+    let n = cpu.particles().n;
+    u.n = n as u32;
+    let nb = statics.boundary.len();
+    Some(Fx {
+        cpu,
+        gpu,
+        u,
+        solve,
+        statics,
+        n,
+        nb,
+    })
+}
+
+impl Fx {
+    /// Sorts on the CPU and uploads the sorted state and its grid to the GPU.
+    fn sorted(&mut self) {
+        self.cpu.build_grid(&self.u);
+        self.cpu.compute_density(&self.u);
+        let p = self.cpu.particles();
+        let n = self.n;
+        let warm: Vec<[f32; 2]> = (0..n).map(|i| [p.kappa[i], p.kappa_v[i]]).collect();
+        self.gpu.write("pos", &p.pos[..n]).unwrap();
+        self.gpu.write("vel", &p.vel[..n]).unwrap();
+        self.gpu.write("id", &p.id[..n]).unwrap();
+        self.gpu.write("warm", &warm).unwrap();
+        self.gpu.write("cell_start", &self.cpu.cell_start).unwrap();
+        self.gpu.write("nbr", &self.cpu.nbr[..n]).unwrap();
+    }
+    fn write_s(&self, f: impl Fn(usize) -> [f32; 4]) {
+        let s: Vec<[f32; 4]> = (0..self.n).map(f).collect();
+        self.gpu.write("s", &s).unwrap();
+    }
+    fn read_s(&self) -> Vec<[f32; 4]> {
+        self.gpu.read("s", self.n).unwrap()
+    }
+    fn run(&mut self, key: &'static str, threads: usize) {
+        let u = self.u;
+        let solve = self.solve;
+        self.gpu.run_stage(key, &u, &solve, threads as u32).unwrap();
+    }
+}
+
+fn col(s: &[[f32; 4]], k: usize) -> Vec<f32> {
+    s.iter().map(|v| v[k]).collect()
+}
+
+#[test]
+fn cell_id_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    let n = fx.n;
+    let pos = fx.cpu.particles().pos.clone();
+    fx.gpu.write("pos", &pos[..n]).unwrap();
+    fx.gpu
+        .write("cell_start", &vec![0u32; fx.cpu.cell_start.len()])
+        .unwrap();
+    fx.run("cell_id", n);
+    let mut cell = vec![0u32; n];
+    cpu::cell_id::cell_id(&fx.u, &pos, &mut cell);
+    assert_eq!(fx.gpu.read::<u32>("cell", n).unwrap(), cell);
+    let counts: Vec<u32> = fx.gpu.read("cell_start", fx.cpu.cell_start.len()).unwrap();
+    let mut want = vec![0u32; counts.len()];
+    cell.iter().for_each(|&c| want[c as usize] += 1);
+    assert_eq!(counts, want);
+    // cell_range: the scan of the counts is the CPU's cell_start of the sorted ids
+    fx.run("cell_range", 0);
+    fx.cpu.build_grid(&fx.u);
+    assert_eq!(
+        fx.gpu.read::<u32>("cell_start", counts.len()).unwrap(),
+        fx.cpu.cell_start
+    );
+}
+
+#[test]
+fn sort_and_reorder_match_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    let n = fx.n;
+    let before = fx.cpu.particles().clone();
+    let warm: Vec<[f32; 2]> = (0..n)
+        .map(|i| [before.kappa[i], before.kappa_v[i]])
+        .collect();
+    fx.gpu.write("pos", &before.pos[..n]).unwrap();
+    fx.gpu.write("vel", &before.vel[..n]).unwrap();
+    fx.gpu.write("id", &before.id[..n]).unwrap();
+    fx.gpu.write("warm", &warm).unwrap();
+    fx.gpu
+        .write("cell_start", &vec![0u32; fx.cpu.cell_start.len()])
+        .unwrap();
+    fx.run("cell_id", n);
+    fx.run("cell_range", 0);
+    fx.run("sort.scatter", n);
+    fx.run("sort.rank", n);
+    fx.run("reorder.pv", n);
+    fx.run("reorder.iw", n);
+    fx.cpu.build_grid(&fx.u);
+    // stable sort: the order is exactly the CPU's
+    assert_eq!(
+        fx.gpu.read::<u32>("order", n).unwrap(),
+        fx.cpu.order[..n].to_vec()
+    );
+    let p = fx.cpu.particles();
+    assert_eq!(
+        fx.gpu.read_other::<Vec4>("pos", n).unwrap(),
+        p.pos[..n].to_vec()
+    );
+    assert_eq!(
+        fx.gpu.read_other::<Vec4>("vel", n).unwrap(),
+        p.vel[..n].to_vec()
+    );
+    assert_eq!(
+        fx.gpu.read_other::<u32>("id", n).unwrap(),
+        p.id[..n].to_vec()
+    );
+    let w: Vec<[f32; 2]> = fx.gpu.read_other("warm", n).unwrap();
+    assert_eq!(
+        w.iter().map(|x| x[0]).collect::<Vec<_>>(),
+        p.kappa[..n].to_vec()
+    );
+    assert_eq!(
+        w.iter().map(|x| x[1]).collect::<Vec<_>>(),
+        p.kappa_v[..n].to_vec()
+    );
+}
+
+fn density_case(method: Method, cap: u32) {
+    let Some(mut fx) = fixture(method, |u| u.seed_cap = cap) else {
+        return;
+    };
+    fx.sorted();
+    fx.run("density", fx.n);
+    let s = fx.read_s();
+    assert_close(
+        &format!("density_{}_{cap}", method.name()),
+        &col(&s, 0),
+        &fx.cpu.density[..fx.n],
+        STAGE_REL_TOL,
+    );
+    assert_eq!(
+        fx.gpu.read::<u32>("nbr", fx.n).unwrap(),
+        fx.cpu.nbr[..fx.n].to_vec()
+    );
+}
+
+#[test]
+fn density_matches_cpu() {
+    density_case(Method::Dfsph, 0);
+    density_case(Method::Seed, 0);
+    density_case(Method::Seed, 12);
+}
+
+#[test]
+fn dfsph_alpha_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let rho = fx.cpu.density.clone();
+    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+    fx.run("dfsph_alpha", fx.n);
+    let s = fx.read_s();
+    let (bpos, bstart) = fx.cpu.boundary();
+    let p = fx.cpu.particles();
+    let mut alpha = vec![0.0; fx.n];
+    cpu::dfsph_alpha::dfsph_alpha(
+        &fx.u,
+        Set {
+            pos: &p.pos,
+            start: &fx.cpu.cell_start,
+        },
+        Set {
+            pos: bpos,
+            start: bstart,
+        },
+        &rho,
+        &mut alpha,
+    );
+    assert_close("dfsph_alpha", &col(&s, 1), &alpha, STAGE_REL_TOL);
+    let kv: Vec<f32> = (0..fx.n)
+        .map(|i| p.kappa_v[i] * cpu::DIVERGENCE_WARM_START)
+        .collect();
+    let w: Vec<[f32; 2]> = fx.gpu.read("warm", fx.n).unwrap();
+    assert_close(
+        "dfsph_alpha_warm",
+        &w.iter().map(|x| x[1]).collect::<Vec<_>>(),
+        &kv,
+        STAGE_REL_TOL,
+    );
+}
+
+/// Divergence and the DFSPH pressure: one Jacobi predict on identical inputs.
+fn solve_case(density: bool) {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    let (bpos, bstart) = fx.cpu.boundary();
+    let (bpos, bstart) = (bpos.to_vec(), bstart.to_vec());
+    let p = fx.cpu.particles().clone();
+    let cs = fx.cpu.cell_start.clone();
+    let fluid = Set {
+        pos: &p.pos,
+        start: &cs,
+    };
+    let bnd = Set {
+        pos: &bpos,
+        start: &bstart,
+    };
+    let mut alpha = vec![0.0; n];
+    cpu::dfsph_alpha::dfsph_alpha(&fx.u, fluid, bnd, &rho, &mut alpha);
+    fx.write_s(|i| [rho[i], alpha[i], 0.0, 0.0]);
+    let (mut k, mut kv, mut pr, mut err) = (
+        p.kappa.clone(),
+        p.kappa_v.clone(),
+        vec![0.0; n],
+        vec![0.0; n],
+    );
+    if density {
+        cpu::pressure::pressure(
+            &fx.u,
+            fluid,
+            bnd,
+            &p.vel,
+            &rho,
+            &alpha,
+            cpu::pressure::Out {
+                kappa: &mut k,
+                pr: &mut pr,
+                err: &mut err,
+            },
+        );
+        fx.run("pressure", n);
+    } else {
+        let nbr = fx.cpu.nbr.clone();
+        cpu::divergence::divergence(
+            &fx.u,
+            fluid,
+            bnd,
+            &p.vel,
+            &rho,
+            &alpha,
+            &nbr,
+            cpu::divergence::Out {
+                kappa_v: &mut kv,
+                pr: &mut pr,
+                err: &mut err,
+            },
+        );
+        fx.run("divergence", n);
+    }
+    let s = fx.read_s();
+    let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).unwrap();
+    let name = if density {
+        "pressure_dfsph"
+    } else {
+        "divergence"
+    };
+    let kk = if density { &k } else { &kv };
+    assert_close(
+        &format!("{name}_kappa"),
+        &w.iter()
+            .map(|x| x[usize::from(!density)])
+            .collect::<Vec<_>>(),
+        &kk[..n],
+        STAGE_REL_TOL,
+    );
+    assert_close(&format!("{name}_pr"), &col(&s, 2), &pr[..n], STAGE_REL_TOL);
+    assert_close(
+        &format!("{name}_err"),
+        &col(&s, 3),
+        &err[..n],
+        STAGE_REL_TOL,
+    );
+}
+
+#[test]
+fn divergence_matches_cpu() {
+    solve_case(false);
+}
+
+#[test]
+fn pressure_matches_cpu() {
+    solve_case(true);
+    // WCSPH: Tait
+    let Some(mut fx) = fixture(Method::Wcsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+    fx.run("pressure", n);
+    let s = fx.read_s();
+    let pr: Vec<f32> = (0..n)
+        .map(|i| cpu::pressure::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
+        .collect();
+    assert_close("pressure_wcsph", &col(&s, 2), &pr, STAGE_REL_TOL);
+}
+
+/// wall_pressure (total or increment) and pressure_accel on a WCSPH pressure field.
+#[test]
+fn wall_pressure_and_pressure_accel_match_cpu() {
+    let Some(mut fx) = fixture(Method::Wcsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    let pr: Vec<f32> = (0..n)
+        .map(|i| cpu::pressure::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
+        .collect();
+    fx.write_s(|i| [rho[i], 0.0, pr[i], 0.0]);
+    let (bpos, bstart) = fx.cpu.boundary();
+    let (bpos, bstart) = (bpos.to_vec(), bstart.to_vec());
+    let p = fx.cpu.particles().clone();
+    let cs = fx.cpu.cell_start.clone();
+    let fluid = Set {
+        pos: &p.pos,
+        start: &cs,
+    };
+    let bnd = Set {
+        pos: &bpos,
+        start: &bstart,
+    };
+    for (total, key) in [
+        (false, "wall_pressure.increment"),
+        (true, "wall_pressure.total"),
+    ] {
+        let mut bpr = vec![0.0; fx.nb];
+        cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &pr, &rho, total, &mut bpr);
+        fx.run(key, fx.nb);
+        let g: Vec<f32> = fx.gpu.read("bpr", fx.nb).unwrap();
+        assert_close(&format!("wall_pressure_{total}"), &g, &bpr, STAGE_REL_TOL);
+        if total {
+            let mut vel = p.vel.clone();
+            let mut amag = vec![0.0; n];
+            cpu::pressure_accel::pressure_accel(&fx.u, fluid, bnd, &pr, &bpr, &mut vel, &mut amag);
+            fx.run("pressure_accel", n);
+            let gv: Vec<Vec4> = fx.gpu.read("vel", n).unwrap();
+            let dv_g: Vec<f32> = gv
+                .iter()
+                .zip(&p.vel)
+                .flat_map(|(a, b)| (*a - *b).truncate().to_array())
+                .collect();
+            let dv_c: Vec<f32> = vel[..n]
+                .iter()
+                .zip(&p.vel)
+                .flat_map(|(a, b)| (*a - *b).truncate().to_array())
+                .collect();
+            assert_close("pressure_accel_dv", &dv_g, &dv_c, STAGE_REL_TOL);
+            assert_close(
+                "pressure_accel_amag",
+                &fx.gpu.read::<f32>("amag", n).unwrap(),
+                &amag[..n],
+                STAGE_REL_TOL,
+            );
+        }
+    }
+}
+
+#[test]
+fn viscosity_and_surface_tension_match_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |u| {
+        u.viscosity = 1e-3;
+        u.xsph = 0.1;
+        u.surface_tension = 0.05;
+    }) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+    let p = fx.cpu.particles().clone();
+    let cs = fx.cpu.cell_start.clone();
+    let fluid = Set {
+        pos: &p.pos,
+        start: &cs,
+    };
+    let mut acc = vec![Vec4::ZERO; n];
+    cpu::viscosity::viscosity(&fx.u, fluid, &p.vel, &rho, &mut acc);
+    fx.run("viscosity", n);
+    assert_close(
+        "viscosity",
+        &xyz(&fx.gpu.read::<Vec4>("accel", n).unwrap()),
+        &xyz(&acc),
+        STAGE_REL_TOL,
+    );
+    let mut nrm = vec![Vec4::ZERO; n];
+    cpu::surface_normal::surface_normal(&fx.u, fluid, &rho, &mut nrm);
+    fx.run("surface_normal", n);
+    assert_close(
+        "surface_normal",
+        &xyz(&fx.gpu.read::<Vec4>("normal", n).unwrap()),
+        &xyz(&nrm),
+        STAGE_REL_TOL,
+    );
+    cpu::surface_tension::surface_tension(&fx.u, fluid, &rho, &nrm, &mut acc, true);
+    fx.run("surface_tension.add", n);
+    assert_close(
+        "surface_tension",
+        &xyz(&fx.gpu.read::<Vec4>("accel", n).unwrap()),
+        &xyz(&acc),
+        STAGE_REL_TOL,
+    );
+}
+
+#[test]
+fn seed_forces_matches_cpu() {
+    for cap in [0, 12] {
+        let Some(mut fx) = fixture(Method::Seed, |u| u.seed_cap = cap) else {
+            return;
+        };
+        fx.sorted();
+        let n = fx.n;
+        let rho = fx.cpu.density.clone();
+        fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+        let (bpos, bstart) = fx.cpu.boundary();
+        let (bpos, bstart) = (bpos.to_vec(), bstart.to_vec());
+        let p = fx.cpu.particles().clone();
+        let mut acc = vec![Vec4::ZERO; n];
+        cpu::seed_forces::seed_forces(
+            &fx.u,
+            Set {
+                pos: &p.pos,
+                start: &fx.cpu.cell_start,
+            },
+            Set {
+                pos: &bpos,
+                start: &bstart,
+            },
+            &p.id,
+            &p.vel,
+            &rho,
+            &mut acc,
+        );
+        fx.run("seed_forces", n);
+        assert_close(
+            &format!("seed_forces_{cap}"),
+            &xyz(&fx.gpu.read::<Vec4>("accel", n).unwrap()),
+            &xyz(&acc),
+            STAGE_REL_TOL,
+        );
+    }
+}
+
+#[test]
+fn integrate_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Wcsph, |u| {
+        u.flags = FLAG_ACCEL;
+        u.max_speed = 0.3;
+        u.dt = 0.01; // large, so the escape guard and the clamp fire
+    }) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let p = fx.cpu.particles().clone();
+    let acc: Vec<Vec4> = (0..n)
+        .map(|i| Vec4::new((i % 7) as f32 - 3.0, 0.5, -2.0, 0.0))
+        .collect();
+    fx.gpu.write("accel", &acc).unwrap();
+    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
+    let (mut vel, mut pos, mut flags) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
+    let mut ku = fx.u;
+    ku.flags = FLAG_KICK | FLAG_ACCEL;
+    cpu::integrate::integrate(
+        &ku,
+        &fx.statics.obstacles,
+        &acc,
+        &mut vel,
+        &mut pos,
+        &mut flags,
+    );
+    let mut du = fx.u;
+    du.flags = FLAG_DRIFT;
+    cpu::integrate::integrate(
+        &du,
+        &fx.statics.obstacles,
+        &acc,
+        &mut vel,
+        &mut pos,
+        &mut flags,
+    );
+    fx.run("integrate.kick", n);
+    fx.run("integrate.drift", n);
+    let gp: Vec<Vec4> = fx.gpu.read("pos", n).unwrap();
+    let gv: Vec<Vec4> = fx.gpu.read("vel", n).unwrap();
+    assert_close("integrate_pos", &xyz(&gp), &xyz(&pos[..n]), STAGE_REL_TOL);
+    assert_close("integrate_vel", &xyz(&gv), &xyz(&vel[..n]), STAGE_REL_TOL);
+    let gf: Vec<u32> = fx.gpu.read("flags", n).unwrap();
+    assert_eq!(gf, flags[..n].to_vec(), "escape/clamp flags");
+    assert!(
+        flags.iter().any(|&f| f != 0),
+        "the guard should fire in this test"
+    );
+}
