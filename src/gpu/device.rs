@@ -274,13 +274,13 @@ impl GpuContext {
     /// Fails with `DeviceLost` or `Uncaptured` (draining the record) if anything went wrong
     /// outside an error scope since the last call.
     pub fn check(&self) -> GpuResult<()> {
-        if let Ok(l) = self.lost.lock() {
-            if let Some((reason, message)) = l.as_ref() {
-                return Err(GpuError::DeviceLost {
-                    reason: reason.clone(),
-                    message: message.clone(),
-                });
-            }
+        if let Ok(l) = self.lost.lock()
+            && let Some((reason, message)) = l.as_ref()
+        {
+            return Err(GpuError::DeviceLost {
+                reason: reason.clone(),
+                message: message.clone(),
+            });
         }
         let drained: Vec<String> = match self.errors.lock() {
             Ok(mut v) => std::mem::take(&mut *v),
@@ -360,15 +360,15 @@ impl GpuContext {
                 }
             })
             .collect();
-        if messages.is_empty() {
-            if let Some(e) = scope_error {
-                messages.push(ShaderMessage {
-                    file: String::new(),
-                    line: 0,
-                    column: 0,
-                    message: format_error_chain(&e),
-                });
-            }
+        if messages.is_empty()
+            && let Some(e) = scope_error
+        {
+            messages.push(ShaderMessage {
+                file: String::new(),
+                line: 0,
+                column: 0,
+                message: format_error_chain(&e),
+            });
         }
         if messages.is_empty() {
             Ok(module)
