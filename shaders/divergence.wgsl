@@ -1,6 +1,7 @@
 // divergence.wgsl (stage `divergence`): one Jacobi iteration of the DFSPH divergence solve.
 // Drho/Dt = sum_j m (v_i - v_j).gradW_ij + sum_k Psi_k v_i.gradW_ik (static walls), only for
-// particles with at least MIN_DIVERGENCE_NEIGHBORS fluid neighbours; kappa_v += omega Drho/Dt
+// particles with at least MIN_DIVERGENCE_NEIGHBORS neighbours, fluid (nbr) and wall together
+// (a thin film at a wall is stopped there instead of sinking into it); kappa_v += omega Drho/Dt
 // alpha / dt, projected to >= 0; pr = applied increment / rho; err = the complementarity
 // residual times dt / rho0. Reads: u, g, pos, cell_start, bpos, bstart, vel, nbr, s.x, s.y.
 // Writes: warm.y (kappa_v), s.z (pr), s.w (err). CPU twin: cpu::divergence.
@@ -28,32 +29,35 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let h2 = u.h * u.h;
     let m = u.mass;
     var drho = 0.0;
-    if (nbr[i] >= g.min_div_nbr) {
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                    let d = x - pos[j].xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2) {
-                        drho += m * dot(vi - vel[j].xyz, cubic_grad(u, g, d, sqrt(r2)));
-                    }
+    for (var dz = 0u; dz < 3u; dz++) {
+        for (var dy = 0u; dy < 3u; dy++) {
+            let first = row_first(u, c, dy, dz);
+            for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
+                let d = x - pos[j].xyz;
+                let r2 = dot(d, d);
+                if (r2 < h2) {
+                    drho += m * dot(vi - vel[j].xyz, cubic_grad(u, g, d, sqrt(r2)));
                 }
             }
         }
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
-                    let q = bpos[k];
-                    let d = x - q.xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2) {
-                        drho += q.w * dot(vi, cubic_grad(u, g, d, sqrt(r2)));
-                    }
+    }
+    var walls = 0u;
+    for (var dz = 0u; dz < 3u; dz++) {
+        for (var dy = 0u; dy < 3u; dy++) {
+            let first = row_first(u, c, dy, dz);
+            for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
+                let q = bpos[k];
+                let d = x - q.xyz;
+                let r2 = dot(d, d);
+                if (r2 < h2) {
+                    drho += q.w * dot(vi, cubic_grad(u, g, d, sqrt(r2)));
+                    walls += 1u;
                 }
             }
         }
+    }
+    if (nbr[i] + walls < g.min_div_nbr) {
+        drho = 0.0;
     }
     var si = s[i];
     var w = warm[i];

@@ -1,6 +1,7 @@
 // pressure_accel.wgsl (stage `pressure_accel`): applies a pressure field to the velocities,
 // a_i = -sum_j m (pr_i + pr_j) gradW_ij - sum_k Psi_k (pr_i + pr_k) gradW_ik, v_i += dt a_i,
-// with pr = p/rho^2 (WCSPH) or a kappa (increment) / rho (DFSPH), pr_k from `wall_pressure`.
+// with pr = p/rho^2 (WCSPH) or a kappa (increment) / rho (DFSPH), pr_k from `wall_pressure`
+// (the WCSPH total, or in a DFSPH solve the change of the walls' total since the last application).
 // Reads: u, g, pos, cell_start, bpos, bstart, s.z (pr), bpr. Writes: vel.xyz (own index only),
 // amag (|a|). CPU twin: cpu::pressure_accel.
 

@@ -103,8 +103,10 @@ impl EmitterDef {
                 self.name, self.start
             ));
         }
-        if let Some(stop) = self.stop {
-            if !stop.is_finite() || stop <= self.start {
+        if let Some(stop) = self.stop
+            && (!stop.is_finite() || stop <= self.start)
+        {
+            {
                 return Err(format!(
                     "emitter `{}`: stop = {stop} s must be after start = {} s",
                     self.name, self.start

@@ -1,6 +1,6 @@
 //! `FluidParams`: every fluid property and solver setting, declared once.
 //!
-//! Each parameter is one row of the [`fluid_params!`] invocation below: name, type, unit, default,
+//! Each parameter is one row of the `fluid_params!` invocation below: name, type, unit, default,
 //! range, one-line description and whether it may change while the solver runs. The same rows
 //! generate the struct, its `Default`, the static [`ParamSpec`] table (which later feeds the ROS 2
 //! parameter descriptors), name-based `get`/`set` and the range checks of [`FluidParams::validate`].
@@ -407,6 +407,8 @@ fluid_params! {
         "Rest density rho0 of the liquid";
     viscosity: f64 = 1.0e-6, unit "m^2/s", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
         "Kinematic viscosity nu (Morris 1997 laminar term); 0 skips the viscosity pass";
+    artificial_viscosity: f64 = 0.05, unit "1", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
+        "Monaghan artificial viscosity alpha for dfsph and wcsph, added to nu as alpha h c0 / 10 (c0: the WCSPH speed of sound, derived from the scene for both); it vanishes with h; 0 = off";
     xsph: f64 = 0.0, unit "1", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
         "XSPH velocity smoothing factor epsilon; 0 = off";
     surface_tension: f64 = 0.0, unit "m^4/(kg s^2)", range ParamRange::Float { min: 0.0, max: 10.0 }, runtime true,

@@ -79,9 +79,10 @@ pub struct FluidBlock {
     pub velocity: [f64; 3],
 }
 
-/// A static obstacle.
+/// A static obstacle, written `{type: box, min: [..], max: [..]}` or
+/// `{type: sphere, center: [..], radius: r}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase", deny_unknown_fields)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Obstacle {
     /// An axis-aligned box.
     Box {

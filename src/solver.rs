@@ -362,6 +362,9 @@ pub trait Backend: Send {
     fn take_error(&mut self) -> Option<String> {
         None
     }
+    /// The statics changed (the boundary mass after a switch to or from the seed's kernel);
+    /// backends that keep a copy re-upload it. The CPU backend reads them every step.
+    fn update_statics(&mut self, _statics: &Statics) {}
 }
 
 /// Everything fixed for the lifetime of a scene that the backends need.
@@ -569,11 +572,25 @@ impl Simulation {
         &self.sinks
     }
 
+    /// The kinematic viscosity the viscosity pass uses: ν, plus (dfsph, wcsph) the artificial
+    /// viscosity α h c0 / (2(d+2)) (Monaghan 1992, written in the Morris form of PHYSICS.md).
+    /// Measured on the dam break at a/dp = 16 (DFSPH): α = 0 gives a 12.9 % front error and 272
+    /// escape corrections, α = 0.05 gives 9.7 % and 6.
+    pub fn effective_viscosity(&self) -> f64 {
+        let p = &self.params;
+        let art = if p.method() == Method::Seed {
+            0.0
+        } else {
+            p.artificial_viscosity * 2.0 * p.particle_spacing * self.c0 / 10.0
+        };
+        p.viscosity + art
+    }
+
     /// What the current scene and parameters enable.
     pub fn features(&self) -> Features {
         Features {
             method: self.params.method(),
-            viscosity: self.params.viscosity > 0.0 || self.params.xsph > 0.0,
+            viscosity: self.effective_viscosity() > 0.0 || self.params.xsph > 0.0,
             surface_tension: self.params.surface_tension > 0.0,
             emitters: !self.emitters.is_empty(),
             sinks: !self.sinks.is_empty(),
@@ -587,8 +604,15 @@ impl Simulation {
         let before = self.params.method();
         self.params.set_many(changes, true)?;
         self.derive_constants();
-        if before != self.params.method() {
+        let after = self.params.method();
+        if before != after {
             self.backend.clear_warm_start();
+            if (before == Method::Seed) != (after == Method::Seed) {
+                // the density kernel changed: Ψ follows it
+                let psi = boundary_mass(&self.params);
+                self.statics.boundary.iter_mut().for_each(|b| b.w = psi);
+                self.backend.update_statics(&self.statics);
+            }
         }
         Ok(())
     }
@@ -688,7 +712,7 @@ impl Simulation {
             flags: 0,
             mass: (p.rest_density * p.particle_spacing.powi(3)) as f32,
             rho0,
-            viscosity: p.viscosity as f32,
+            viscosity: self.effective_viscosity() as f32,
             xsph: p.xsph as f32,
             surface_tension: p.surface_tension as f32,
             stiffness: match method {
@@ -700,6 +724,12 @@ impl Simulation {
             step: self.steps as u32,
             _pad: 0,
         }
+    }
+
+    /// A speed no healthy run reaches: 100 × the scene's speed estimate (10 × the derived speed of
+    /// sound). A step that produces it is treated like a NaN: rolled back with a smaller dt.
+    pub fn blowup_speed(&self) -> f64 {
+        (100.0 * self.scene.v_max_estimate(&self.params)).max(10.0)
     }
 
     /// The time step the adaptive rule picks now (before the rollback factor).
@@ -732,8 +762,9 @@ impl Simulation {
                 }
             }
         }
-        if p.viscosity > 0.0 {
-            dt = dt.min(0.125 * h * h / p.viscosity);
+        let nu = self.effective_viscosity();
+        if nu > 0.0 {
+            dt = dt.min(0.125 * h * h / nu);
         }
         dt.max(p.dt_min)
     }
@@ -751,7 +782,7 @@ impl Simulation {
             if let Some(e) = self.backend.take_error() {
                 return Err(SolverError::Backend(e));
             }
-            if rep.finite {
+            if rep.finite && (rep.v_max as f64) <= self.blowup_speed() {
                 self.t += dt;
                 self.steps += 1;
                 self.good_steps += 1;
@@ -789,8 +820,9 @@ impl Simulation {
             self.dt_factor *= 0.5;
             self.good_steps = 0;
             log::warn!(
-                "step {}: NaN/Inf detected; restored the last good state and halved dt to {:.3e} s",
+                "step {}: NaN/Inf or a speed above {:.0} m/s; restored the last good state and halved dt to {:.3e} s",
                 self.steps,
+                self.blowup_speed(),
                 dt * 0.5
             );
             if rollbacks >= MAX_ROLLBACKS {

@@ -67,28 +67,34 @@ impl Fx {
     /// Sorts on the CPU and uploads the sorted state and its grid to the GPU.
     fn sorted(&mut self) {
         self.cpu.build_grid(&self.u);
-        self.cpu.compute_density(&self.u);
+        self.cpu.compute_density(&self.u, &self.statics);
         let p = self.cpu.particles();
         let n = self.n;
         let warm: Vec<[f32; 2]> = (0..n).map(|i| [p.kappa[i], p.kappa_v[i]]).collect();
-        self.gpu.write("pos", &p.pos[..n]).unwrap();
-        self.gpu.write("vel", &p.vel[..n]).unwrap();
-        self.gpu.write("id", &p.id[..n]).unwrap();
-        self.gpu.write("warm", &warm).unwrap();
-        self.gpu.write("cell_start", &self.cpu.cell_start).unwrap();
-        self.gpu.write("nbr", &self.cpu.nbr[..n]).unwrap();
+        self.gpu.write("pos", &p.pos[..n]).expect("GPU buffer I/O");
+        self.gpu.write("vel", &p.vel[..n]).expect("GPU buffer I/O");
+        self.gpu.write("id", &p.id[..n]).expect("GPU buffer I/O");
+        self.gpu.write("warm", &warm).expect("GPU buffer I/O");
+        self.gpu
+            .write("cell_start", &self.cpu.cell_start)
+            .expect("GPU buffer I/O");
+        self.gpu
+            .write("nbr", &self.cpu.nbr[..n])
+            .expect("GPU buffer I/O");
     }
     fn write_s(&self, f: impl Fn(usize) -> [f32; 4]) {
         let s: Vec<[f32; 4]> = (0..self.n).map(f).collect();
-        self.gpu.write("s", &s).unwrap();
+        self.gpu.write("s", &s).expect("GPU buffer I/O");
     }
     fn read_s(&self) -> Vec<[f32; 4]> {
-        self.gpu.read("s", self.n).unwrap()
+        self.gpu.read("s", self.n).expect("GPU buffer I/O")
     }
     fn run(&mut self, key: &'static str, threads: usize) {
         let u = self.u;
         let solve = self.solve;
-        self.gpu.run_stage(key, &u, &solve, threads as u32).unwrap();
+        self.gpu
+            .run_stage(key, &u, &solve, threads as u32)
+            .expect("GPU buffer I/O");
     }
 }
 
@@ -103,15 +109,18 @@ fn cell_id_matches_cpu() {
     };
     let n = fx.n;
     let pos = fx.cpu.particles().pos.clone();
-    fx.gpu.write("pos", &pos[..n]).unwrap();
+    fx.gpu.write("pos", &pos[..n]).expect("GPU buffer I/O");
     fx.gpu
         .write("cell_start", &vec![0u32; fx.cpu.cell_start.len()])
-        .unwrap();
+        .expect("GPU buffer I/O");
     fx.run("cell_id", n);
     let mut cell = vec![0u32; n];
     cpu::cell_id::cell_id(&fx.u, &pos, &mut cell);
-    assert_eq!(fx.gpu.read::<u32>("cell", n).unwrap(), cell);
-    let counts: Vec<u32> = fx.gpu.read("cell_start", fx.cpu.cell_start.len()).unwrap();
+    assert_eq!(fx.gpu.read::<u32>("cell", n).expect("GPU buffer I/O"), cell);
+    let counts: Vec<u32> = fx
+        .gpu
+        .read("cell_start", fx.cpu.cell_start.len())
+        .expect("GPU buffer I/O");
     let mut want = vec![0u32; counts.len()];
     cell.iter().for_each(|&c| want[c as usize] += 1);
     assert_eq!(counts, want);
@@ -119,7 +128,9 @@ fn cell_id_matches_cpu() {
     fx.run("cell_range", 0);
     fx.cpu.build_grid(&fx.u);
     assert_eq!(
-        fx.gpu.read::<u32>("cell_start", counts.len()).unwrap(),
+        fx.gpu
+            .read::<u32>("cell_start", counts.len())
+            .expect("GPU buffer I/O"),
         fx.cpu.cell_start
     );
 }
@@ -134,13 +145,17 @@ fn sort_and_reorder_match_cpu() {
     let warm: Vec<[f32; 2]> = (0..n)
         .map(|i| [before.kappa[i], before.kappa_v[i]])
         .collect();
-    fx.gpu.write("pos", &before.pos[..n]).unwrap();
-    fx.gpu.write("vel", &before.vel[..n]).unwrap();
-    fx.gpu.write("id", &before.id[..n]).unwrap();
-    fx.gpu.write("warm", &warm).unwrap();
+    fx.gpu
+        .write("pos", &before.pos[..n])
+        .expect("GPU buffer I/O");
+    fx.gpu
+        .write("vel", &before.vel[..n])
+        .expect("GPU buffer I/O");
+    fx.gpu.write("id", &before.id[..n]).expect("GPU buffer I/O");
+    fx.gpu.write("warm", &warm).expect("GPU buffer I/O");
     fx.gpu
         .write("cell_start", &vec![0u32; fx.cpu.cell_start.len()])
-        .unwrap();
+        .expect("GPU buffer I/O");
     fx.run("cell_id", n);
     fx.run("cell_range", 0);
     fx.run("sort.scatter", n);
@@ -150,23 +165,23 @@ fn sort_and_reorder_match_cpu() {
     fx.cpu.build_grid(&fx.u);
     // stable sort: the order is exactly the CPU's
     assert_eq!(
-        fx.gpu.read::<u32>("order", n).unwrap(),
+        fx.gpu.read::<u32>("order", n).expect("GPU buffer I/O"),
         fx.cpu.order[..n].to_vec()
     );
     let p = fx.cpu.particles();
     assert_eq!(
-        fx.gpu.read_other::<Vec4>("pos", n).unwrap(),
+        fx.gpu.read_other::<Vec4>("pos", n).expect("GPU buffer I/O"),
         p.pos[..n].to_vec()
     );
     assert_eq!(
-        fx.gpu.read_other::<Vec4>("vel", n).unwrap(),
+        fx.gpu.read_other::<Vec4>("vel", n).expect("GPU buffer I/O"),
         p.vel[..n].to_vec()
     );
     assert_eq!(
-        fx.gpu.read_other::<u32>("id", n).unwrap(),
+        fx.gpu.read_other::<u32>("id", n).expect("GPU buffer I/O"),
         p.id[..n].to_vec()
     );
-    let w: Vec<[f32; 2]> = fx.gpu.read_other("warm", n).unwrap();
+    let w: Vec<[f32; 2]> = fx.gpu.read_other("warm", n).expect("GPU buffer I/O");
     assert_eq!(
         w.iter().map(|x| x[0]).collect::<Vec<_>>(),
         p.kappa[..n].to_vec()
@@ -191,7 +206,7 @@ fn density_case(method: Method, cap: u32) {
         STAGE_REL_TOL,
     );
     assert_eq!(
-        fx.gpu.read::<u32>("nbr", fx.n).unwrap(),
+        fx.gpu.read::<u32>("nbr", fx.n).expect("GPU buffer I/O"),
         fx.cpu.nbr[..fx.n].to_vec()
     );
 }
@@ -213,7 +228,7 @@ fn dfsph_alpha_matches_cpu() {
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
     fx.run("dfsph_alpha", fx.n);
     let s = fx.read_s();
-    let (bpos, bstart) = fx.cpu.boundary();
+    let (bpos, bstart) = (&fx.statics.boundary, &fx.statics.boundary_start);
     let p = fx.cpu.particles();
     let mut alpha = vec![0.0; fx.n];
     cpu::dfsph_alpha::dfsph_alpha(
@@ -233,7 +248,7 @@ fn dfsph_alpha_matches_cpu() {
     let kv: Vec<f32> = (0..fx.n)
         .map(|i| p.kappa_v[i] * cpu::DIVERGENCE_WARM_START)
         .collect();
-    let w: Vec<[f32; 2]> = fx.gpu.read("warm", fx.n).unwrap();
+    let w: Vec<[f32; 2]> = fx.gpu.read("warm", fx.n).expect("GPU buffer I/O");
     assert_close(
         "dfsph_alpha_warm",
         &w.iter().map(|x| x[1]).collect::<Vec<_>>(),
@@ -250,8 +265,10 @@ fn solve_case(density: bool) {
     fx.sorted();
     let n = fx.n;
     let rho = fx.cpu.density.clone();
-    let (bpos, bstart) = fx.cpu.boundary();
-    let (bpos, bstart) = (bpos.to_vec(), bstart.to_vec());
+    let (bpos, bstart) = (
+        fx.statics.boundary.clone(),
+        fx.statics.boundary_start.clone(),
+    );
     let p = fx.cpu.particles().clone();
     let cs = fx.cpu.cell_start.clone();
     let fluid = Set {
@@ -305,7 +322,7 @@ fn solve_case(density: bool) {
         fx.run("divergence", n);
     }
     let s = fx.read_s();
-    let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).unwrap();
+    let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
     let name = if density {
         "pressure_dfsph"
     } else {
@@ -353,7 +370,8 @@ fn pressure_matches_cpu() {
     assert_close("pressure_wcsph", &col(&s, 2), &pr, STAGE_REL_TOL);
 }
 
-/// wall_pressure (total or increment) and pressure_accel on a WCSPH pressure field.
+/// wall_pressure `pr` (the WCSPH total, gravity, clamp) and pressure_accel on a WCSPH pressure
+/// field.
 #[test]
 fn wall_pressure_and_pressure_accel_match_cpu() {
     let Some(mut fx) = fixture(Method::Wcsph, |_| {}) else {
@@ -366,8 +384,10 @@ fn wall_pressure_and_pressure_accel_match_cpu() {
         .map(|i| cpu::pressure::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
         .collect();
     fx.write_s(|i| [rho[i], 0.0, pr[i], 0.0]);
-    let (bpos, bstart) = fx.cpu.boundary();
-    let (bpos, bstart) = (bpos.to_vec(), bstart.to_vec());
+    let (bpos, bstart) = (
+        fx.statics.boundary.clone(),
+        fx.statics.boundary_start.clone(),
+    );
     let p = fx.cpu.particles().clone();
     let cs = fx.cpu.cell_start.clone();
     let fluid = Set {
@@ -378,39 +398,100 @@ fn wall_pressure_and_pressure_accel_match_cpu() {
         pos: &bpos,
         start: &bstart,
     };
-    for (total, key) in [
-        (false, "wall_pressure.increment"),
-        (true, "wall_pressure.total"),
+    let mut bpr = vec![0.0; fx.nb];
+    cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &pr, &rho, true, &mut bpr);
+    fx.run("wall_pressure.pr", fx.nb);
+    let g: Vec<f32> = fx.gpu.read("bpr", fx.nb).expect("GPU buffer I/O");
+    assert!(bpr.iter().any(|&x| x > 0.0), "walls must carry pressure");
+    assert_close("wall_pressure_pr", &g, &bpr, STAGE_REL_TOL);
+    let mut vel = p.vel.clone();
+    let mut amag = vec![0.0; n];
+    cpu::pressure_accel::pressure_accel(&fx.u, fluid, bnd, &pr, &bpr, &mut vel, &mut amag);
+    fx.run("pressure_accel", n);
+    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
+    let dv_g: Vec<f32> = gv
+        .iter()
+        .zip(&p.vel)
+        .flat_map(|(a, b)| (*a - *b).truncate().to_array())
+        .collect();
+    let dv_c: Vec<f32> = vel[..n]
+        .iter()
+        .zip(&p.vel)
+        .flat_map(|(a, b)| (*a - *b).truncate().to_array())
+        .collect();
+    assert_close("pressure_accel_dv", &dv_g, &dv_c, STAGE_REL_TOL);
+    assert_close(
+        "pressure_accel_amag",
+        &fx.gpu.read::<f32>("amag", n).expect("GPU buffer I/O"),
+        &amag[..n],
+        STAGE_REL_TOL,
+    );
+}
+
+/// wall_pressure `kappa` (density solve: κ/ρ, gravity) and `kappa_v` (divergence solve: κᵛ/ρ,
+/// no gravity) on a DFSPH state: the clamped total, and the change since the last application
+/// (`bapplied` holds an earlier application, as inside a Jacobi solve), as `CpuSolver::apply`
+/// forms them.
+#[test]
+fn wall_pressure_solves_match_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+    let p = fx.cpu.particles().clone();
+    let cs = fx.cpu.cell_start.clone();
+    let fluid = Set {
+        pos: &p.pos,
+        start: &cs,
+    };
+    let (bpos, bstart) = (
+        fx.statics.boundary.clone(),
+        fx.statics.boundary_start.clone(),
+    );
+    let bnd = Set {
+        pos: &bpos,
+        start: &bstart,
+    };
+    for (key, kappa_v, gravity) in [
+        ("wall_pressure.kappa", false, true),
+        ("wall_pressure.kappa_v", true, false),
     ] {
-        let mut bpr = vec![0.0; fx.nb];
-        cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &pr, &rho, total, &mut bpr);
+        let prt: Vec<f32> = (0..n)
+            .map(|i| if kappa_v { p.kappa_v[i] } else { p.kappa[i] } / rho[i])
+            .collect();
+        let mut next = vec![0.0; fx.nb];
+        cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &prt, &rho, gravity, &mut next);
+        assert!(
+            next.iter().any(|&x| x > 0.0),
+            "{key}: walls must carry pressure"
+        );
+        // an earlier application within the solve
+        let applied: Vec<f32> = next
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| x * (0.25 + 0.5 * (k % 3) as f32))
+            .collect();
+        let delta: Vec<f32> = next.iter().zip(&applied).map(|(a, b)| a - b).collect();
+        fx.gpu.write("bapplied", &applied).expect("GPU buffer I/O");
         fx.run(key, fx.nb);
-        let g: Vec<f32> = fx.gpu.read("bpr", fx.nb).unwrap();
-        assert_close(&format!("wall_pressure_{total}"), &g, &bpr, STAGE_REL_TOL);
-        if total {
-            let mut vel = p.vel.clone();
-            let mut amag = vec![0.0; n];
-            cpu::pressure_accel::pressure_accel(&fx.u, fluid, bnd, &pr, &bpr, &mut vel, &mut amag);
-            fx.run("pressure_accel", n);
-            let gv: Vec<Vec4> = fx.gpu.read("vel", n).unwrap();
-            let dv_g: Vec<f32> = gv
-                .iter()
-                .zip(&p.vel)
-                .flat_map(|(a, b)| (*a - *b).truncate().to_array())
-                .collect();
-            let dv_c: Vec<f32> = vel[..n]
-                .iter()
-                .zip(&p.vel)
-                .flat_map(|(a, b)| (*a - *b).truncate().to_array())
-                .collect();
-            assert_close("pressure_accel_dv", &dv_g, &dv_c, STAGE_REL_TOL);
-            assert_close(
-                "pressure_accel_amag",
-                &fx.gpu.read::<f32>("amag", n).unwrap(),
-                &amag[..n],
-                STAGE_REL_TOL,
-            );
-        }
+        let tag = key.replace('.', "_");
+        assert_close(
+            &format!("{tag}_change"),
+            &fx.gpu.read::<f32>("bpr", fx.nb).expect("GPU buffer I/O"),
+            &delta,
+            STAGE_REL_TOL,
+        );
+        assert_close(
+            &format!("{tag}_total"),
+            &fx.gpu
+                .read::<f32>("bapplied", fx.nb)
+                .expect("GPU buffer I/O"),
+            &next,
+            STAGE_REL_TOL,
+        );
     }
 }
 
@@ -438,7 +519,7 @@ fn viscosity_and_surface_tension_match_cpu() {
     fx.run("viscosity", n);
     assert_close(
         "viscosity",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).unwrap()),
+        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
         &xyz(&acc),
         STAGE_REL_TOL,
     );
@@ -447,7 +528,7 @@ fn viscosity_and_surface_tension_match_cpu() {
     fx.run("surface_normal", n);
     assert_close(
         "surface_normal",
-        &xyz(&fx.gpu.read::<Vec4>("normal", n).unwrap()),
+        &xyz(&fx.gpu.read::<Vec4>("normal", n).expect("GPU buffer I/O")),
         &xyz(&nrm),
         STAGE_REL_TOL,
     );
@@ -455,7 +536,7 @@ fn viscosity_and_surface_tension_match_cpu() {
     fx.run("surface_tension.add", n);
     assert_close(
         "surface_tension",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).unwrap()),
+        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
         &xyz(&acc),
         STAGE_REL_TOL,
     );
@@ -471,8 +552,10 @@ fn seed_forces_matches_cpu() {
         let n = fx.n;
         let rho = fx.cpu.density.clone();
         fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-        let (bpos, bstart) = fx.cpu.boundary();
-        let (bpos, bstart) = (bpos.to_vec(), bstart.to_vec());
+        let (bpos, bstart) = (
+            fx.statics.boundary.clone(),
+            fx.statics.boundary_start.clone(),
+        );
         let p = fx.cpu.particles().clone();
         let mut acc = vec![Vec4::ZERO; n];
         cpu::seed_forces::seed_forces(
@@ -493,7 +576,7 @@ fn seed_forces_matches_cpu() {
         fx.run("seed_forces", n);
         assert_close(
             &format!("seed_forces_{cap}"),
-            &xyz(&fx.gpu.read::<Vec4>("accel", n).unwrap()),
+            &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
             &xyz(&acc),
             STAGE_REL_TOL,
         );
@@ -515,7 +598,7 @@ fn integrate_matches_cpu() {
     let acc: Vec<Vec4> = (0..n)
         .map(|i| Vec4::new((i % 7) as f32 - 3.0, 0.5, -2.0, 0.0))
         .collect();
-    fx.gpu.write("accel", &acc).unwrap();
+    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
     fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
     let (mut vel, mut pos, mut flags) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
     let mut ku = fx.u;
@@ -540,11 +623,11 @@ fn integrate_matches_cpu() {
     );
     fx.run("integrate.kick", n);
     fx.run("integrate.drift", n);
-    let gp: Vec<Vec4> = fx.gpu.read("pos", n).unwrap();
-    let gv: Vec<Vec4> = fx.gpu.read("vel", n).unwrap();
+    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
+    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
     assert_close("integrate_pos", &xyz(&gp), &xyz(&pos[..n]), STAGE_REL_TOL);
     assert_close("integrate_vel", &xyz(&gv), &xyz(&vel[..n]), STAGE_REL_TOL);
-    let gf: Vec<u32> = fx.gpu.read("flags", n).unwrap();
+    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
     assert_eq!(gf, flags[..n].to_vec(), "escape/clamp flags");
     assert!(
         flags.iter().any(|&f| f != 0),

@@ -1,6 +1,6 @@
 //! `sph_bench`: validation cases, benchmarks and stress runs (DESIGN.md command-line contracts).
 //!
-//! `sph_bench validate <hydrostatic|dam-break> [--solver dfsph|wcsph|seed] [--backend cpu]
+//! `sph_bench validate <hydrostatic|dam-break> [--solver dfsph|wcsph|seed] [--backend cpu|gpu|auto]
 //! [--resolution N] [--json]` runs one validation case and prints its metrics and pass/fail.
 //! `sph_bench scale [--backend gpu|cpu] [--sizes 100000,1000000] [--solver wcsph] [--steps N]
 //! [--json]` reports ms per step per size (GPU: stage shares from pass timestamps, DFSPH
@@ -49,6 +49,9 @@ impl Backend {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Print the parameter table (name, type, unit, default, range, runtime, description) as
+    /// markdown.
+    Params,
     /// Run one validation case and check it against the targets.
     Validate {
         /// The case.
@@ -71,6 +74,9 @@ enum Cmd {
         /// Seed neighbour cap.
         #[arg(long)]
         seed_cap: Option<i64>,
+        /// Any other parameter, as name=value (repeatable), e.g. --set viscosity=1e-4.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
         /// Simulated time for the hydrostatic case (s).
         #[arg(long, default_value_t = hydrostatic::DURATION)]
         duration: f64,
@@ -110,6 +116,7 @@ fn main() -> Result<()> {
     env_logger_init();
     let cli = Cli::parse();
     match cli.cmd {
+        Cmd::Params => print!("{}", params_markdown()),
         Cmd::Validate {
             case,
             solver,
@@ -118,6 +125,7 @@ fn main() -> Result<()> {
             density_tol,
             c0,
             seed_cap,
+            set,
             duration,
             json,
         } => {
@@ -128,12 +136,17 @@ fn main() -> Result<()> {
                 Case::Hydrostatic => 16,
                 Case::DamBreak => 16,
             });
+            let extra = set
+                .iter()
+                .map(|kv| parse_set(kv))
+                .collect::<Result<Vec<_>>>()?;
             let cfg = CaseConfig {
                 solver: method,
                 resolution: res,
                 density_tol_pct: density_tol,
                 c0,
                 seed_cap,
+                extra,
                 backend: backend.choice(),
             };
             let backend_name = match backend {
@@ -188,7 +201,7 @@ fn main() -> Result<()> {
                 println!("{obj}");
             } else {
                 println!(
-                    "{name} ({}, cpu, resolution {res}): {:.1} s wall",
+                    "{name} ({}, {backend_name}, resolution {res}): {:.1} s wall",
                     method.name(),
                     wall
                 );
@@ -227,6 +240,39 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The parameter table as markdown (the README's copy comes from here).
+fn params_markdown() -> String {
+    let mut out = String::from(
+        "| name | type | unit | default | range | changes at runtime | description |\n|---|---|---|---|---|---|---|\n",
+    );
+    for p in sph_fluid::params::FLUID_PARAMS {
+        out.push_str(&format!(
+            "| `{}` | {:?} | {} | `{}` | {} | {} | {} |\n",
+            p.name,
+            p.kind,
+            if p.unit.is_empty() { "-" } else { p.unit },
+            p.default.replace('"', ""),
+            p.range,
+            if p.runtime { "yes" } else { "no (reset)" },
+            p.description
+        ));
+    }
+    out
+}
+
+/// Parses `name=value` into a parameter change (numbers, booleans, [a, b, c] arrays, strings).
+fn parse_set(kv: &str) -> Result<(String, sph_fluid::ParamValue)> {
+    let Some((k, v)) = kv.split_once('=') else {
+        bail!("--set expects NAME=VALUE, got `{kv}`")
+    };
+    let yaml: serde_yaml_ng::Value = serde_yaml_ng::from_str(v)?;
+    let value = sph_fluid::scene::yaml_to_param(k, &yaml)?;
+    if sph_fluid::FluidParams::spec(k).is_none() {
+        bail!("--set: unknown parameter `{k}`");
+    }
+    Ok((k.to_string(), value))
 }
 
 fn env_logger_init() {

@@ -42,6 +42,7 @@ pub fn hash(mut x: u32) -> u32 {
 /// particle id and step), forward for even ids and backward for odd ones, stopping after `cap`
 /// neighbours within the support (self included). `cap == 0` scans everything.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn neighbors_capped(
     g: &Grid,
     h: f32,
@@ -59,7 +60,7 @@ pub fn neighbors_capped(
     let h2 = h * h;
     let c = g.coords(x);
     let offset = hash(id ^ hash(step)) % 27;
-    let forward = id % 2 == 0;
+    let forward = id.is_multiple_of(2);
     let mut found = 0u32;
     for t in 0..27u32 {
         let k = if forward {

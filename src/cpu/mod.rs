@@ -37,13 +37,47 @@ use rayon::prelude::*;
 /// Warm-start weight of the divergence solve (the density solve warm-starts fully).
 pub const DIVERGENCE_WARM_START: f32 = 0.5;
 
+/// The two DFSPH solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Solve {
+    /// The divergence solve (velocity divergence).
+    Divergence,
+    /// The density solve (predicted density).
+    Density,
+}
+
+/// Which total pressure field the walls extrapolate during a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Total {
+    /// DFSPH density solve: κ/ρ.
+    Kappa,
+    /// DFSPH divergence solve: κᵛ/ρ.
+    KappaV,
+    /// WCSPH: `pr` itself is the total p/ρ².
+    Pr,
+}
+
+/// The wall pressure of a solve: what has been applied so far and the next total.
+#[derive(Debug, Clone, Default)]
+pub struct Wall {
+    /// Total wall pressure p_k/ρ0² applied so far in this solve.
+    pub applied: Vec<f32>,
+    /// Scratch: the new total, then the change to apply.
+    pub next: Vec<f32>,
+}
+
+impl Wall {
+    /// Starts a solve: nothing applied yet.
+    pub fn begin(&mut self) {
+        self.applied.fill(0.0);
+    }
+}
+
 /// The CPU backend's state: persistent particles, the static boundary, and per-step fields.
 #[derive(Debug, Clone)]
 pub struct CpuSolver {
     p: Particles,
     // static boundary, sorted by cell once
-    bpos: Vec<Vec4>,
-    bstart: Vec<u32>,
     // per-step fields (capacity-sized)
     /// Cell id per particle (sorted after `reorder`).
     pub cell: Vec<u32>,
@@ -68,8 +102,10 @@ pub struct CpuSolver {
     pub accel: Vec<Vec4>,
     /// Surface normals.
     pub normal: Vec<Vec4>,
-    /// Wall pressure p_k/ρ0² per boundary particle (sorted boundary order).
-    pub bpr: Vec<f32>,
+    /// Wall pressure state of the current solve.
+    pub wall: Wall,
+    /// The total pressure p/ρ² of the current solve, as the walls extrapolate it.
+    pub prt: Vec<f32>,
     flags: Vec<u32>,
     remove: Vec<bool>,
     scratch: reorder::Scratch,
@@ -81,13 +117,9 @@ impl CpuSolver {
     pub fn new(statics: &Statics, p: Particles) -> CpuSolver {
         let nc = statics.grid.num_cells() as usize;
         let nb = statics.boundary.len();
-        let bpos = statics.boundary.clone();
-        let bstart = statics.boundary_start.clone();
         let cap = p.capacity;
         CpuSolver {
             p,
-            bpos,
-            bstart,
             cell: vec![0; cap],
             order: vec![0; cap],
             counts: vec![0; nc + 1],
@@ -100,7 +132,11 @@ impl CpuSolver {
             amag: vec![0.0; cap],
             accel: vec![Vec4::ZERO; cap],
             normal: vec![Vec4::ZERO; cap],
-            bpr: vec![0.0; nb],
+            wall: Wall {
+                applied: vec![0.0; nb],
+                next: vec![0.0; nb],
+            },
+            prt: vec![0.0; cap],
             flags: vec![0; cap],
             remove: vec![false; cap],
             saved: None,
@@ -118,11 +154,6 @@ impl CpuSolver {
     /// The persistent particle state.
     pub fn particles(&self) -> &Particles {
         &self.p
-    }
-
-    /// Sorted boundary particles (w = Ψ) and their cell index.
-    pub fn boundary(&self) -> (&[Vec4], &[u32]) {
-        (&self.bpos, &self.bstart)
     }
 
     /// The pressure (Pa) of particle `i` after the last step's solve.
@@ -155,15 +186,123 @@ impl CpuSolver {
         cell_range::cell_range(u, &self.cell, &mut self.cell_start);
     }
 
+    /// `wall_pressure` then `pressure_accel`: applies `pr` (a total or a Jacobi increment) to the
+    /// velocities, with the walls contributing the change of their extrapolated total pressure
+    /// since the last application in this solve.
+    fn apply(&mut self, u: &SimUniforms, bnd: Set<'_>, total: Total, gravity: bool) {
+        let n = self.p.n;
+        let (rho, kap, kapv, pr) = (&self.density, &self.p.kappa, &self.p.kappa_v, &self.pr);
+        self.prt[..n].par_iter_mut().enumerate().for_each(|(i, t)| {
+            *t = match total {
+                Total::Kappa => kap[i] / rho[i],
+                Total::KappaV => kapv[i] / rho[i],
+                Total::Pr => pr[i],
+            }
+        });
+        let fluid = Set {
+            pos: &self.p.pos,
+            start: &self.cell_start,
+        };
+        wall_pressure::wall_pressure(
+            u,
+            fluid,
+            bnd,
+            &self.prt,
+            &self.density,
+            gravity,
+            &mut self.wall.next,
+        );
+        let w = &mut self.wall;
+        w.applied
+            .par_iter_mut()
+            .zip(w.next.par_iter_mut())
+            .for_each(|(a, nx)| {
+                let delta = *nx - *a;
+                *a = *nx;
+                *nx = delta;
+            });
+        pressure_accel::pressure_accel(
+            u,
+            fluid,
+            bnd,
+            &self.pr,
+            &self.wall.next,
+            &mut self.p.vel,
+            &mut self.amag,
+        );
+    }
+
+    /// One DFSPH solve after its warm start has been put in `pr`: applies the warm start, then
+    /// alternates the predict stage (`divergence` or `pressure`) and `pressure_accel` until the mean
+    /// error is at most the tolerance after at least the minimum iterations, or the maximum is
+    /// reached. Returns the iterations and the final mean error.
+    fn jacobi(
+        &mut self,
+        u: &SimUniforms,
+        bnd: Set<'_>,
+        which: Solve,
+        solve: &SolveSettings,
+    ) -> (u32, f64) {
+        let n = self.p.n;
+        let (total, gravity, tol) = match which {
+            Solve::Divergence => (Total::KappaV, false, solve.divergence_tol),
+            Solve::Density => (Total::Kappa, true, solve.density_tol),
+        };
+        self.wall.begin();
+        self.apply(u, bnd, total, gravity);
+        let mut it = 0;
+        loop {
+            let fluid = Set {
+                pos: &self.p.pos,
+                start: &self.cell_start,
+            };
+            match which {
+                Solve::Divergence => divergence::divergence(
+                    u,
+                    fluid,
+                    bnd,
+                    &self.p.vel,
+                    &self.density,
+                    &self.alpha,
+                    &self.nbr,
+                    divergence::Out {
+                        kappa_v: &mut self.p.kappa_v,
+                        pr: &mut self.pr,
+                        err: &mut self.err,
+                    },
+                ),
+                Solve::Density => pressure::pressure(
+                    u,
+                    fluid,
+                    bnd,
+                    &self.p.vel,
+                    &self.density,
+                    &self.alpha,
+                    pressure::Out {
+                        kappa: &mut self.p.kappa,
+                        pr: &mut self.pr,
+                        err: &mut self.err,
+                    },
+                ),
+            }
+            let err = mean(&self.err, n);
+            if it >= solve.min_iters && err <= tol as f64 || it >= solve.max_iters {
+                return (it, err);
+            }
+            self.apply(u, bnd, total, gravity);
+            it += 1;
+        }
+    }
+
     /// Runs `density` (after `build_grid`).
-    pub fn compute_density(&mut self, u: &SimUniforms) {
+    pub fn compute_density(&mut self, u: &SimUniforms, statics: &Statics) {
         let fluid = Set {
             pos: &self.p.pos,
             start: &self.cell_start,
         };
         let bnd = Set {
-            pos: &self.bpos,
-            start: &self.bstart,
+            pos: &statics.boundary,
+            start: &statics.boundary_start,
         };
         density::density(u, fluid, bnd, &self.p.id, &mut self.density, &mut self.nbr);
     }
@@ -180,27 +319,13 @@ impl CpuSolver {
     ) -> BackendReport {
         let mut u = *u0;
         u.n = self.p.n as u32;
-        let n = self.p.n;
-        let _ = n;
         self.build_grid(&u);
-        self.compute_density(&u);
-        let bpos = std::mem::take(&mut self.bpos);
-        let bstart = std::mem::take(&mut self.bstart);
-        let rep = self.solve(
-            &u,
-            f,
-            solve,
-            statics,
-            sinks,
-            candidates,
-            Set {
-                pos: &bpos,
-                start: &bstart,
-            },
-        );
-        self.bpos = bpos;
-        self.bstart = bstart;
-        rep
+        self.compute_density(&u, statics);
+        let bnd = Set {
+            pos: &statics.boundary,
+            start: &statics.boundary_start,
+        };
+        self.solve(&u, f, solve, statics, sinks, candidates, bnd)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -239,59 +364,9 @@ impl CpuSolver {
                     *kv *= DIVERGENCE_WARM_START;
                     *pr = *kv / rho[i];
                 });
-            apply(
-                &u,
-                &self.p.pos,
-                &self.cell_start,
-                bnd,
-                &self.pr,
-                &self.density,
-                false,
-                &mut self.bpr,
-                &mut self.p.vel,
-                &mut self.amag,
-            );
-            let mut it = 0;
-            loop {
-                let fluid = Set {
-                    pos: &self.p.pos,
-                    start: &self.cell_start,
-                };
-                divergence::divergence(
-                    &u,
-                    fluid,
-                    bnd,
-                    &self.p.vel,
-                    &self.density,
-                    &self.alpha,
-                    &self.nbr,
-                    divergence::Out {
-                        kappa_v: &mut self.p.kappa_v,
-                        pr: &mut self.pr,
-                        err: &mut self.err,
-                    },
-                );
-                rep.div_err = mean(&self.err, n);
-                if it >= solve.min_iters && rep.div_err <= solve.divergence_tol as f64
-                    || it >= solve.max_iters
-                {
-                    break;
-                }
-                apply(
-                    &u,
-                    &self.p.pos,
-                    &self.cell_start,
-                    bnd,
-                    &self.pr,
-                    &self.density,
-                    false,
-                    &mut self.bpr,
-                    &mut self.p.vel,
-                    &mut self.amag,
-                );
-                it += 1;
-            }
+            let (it, err) = self.jacobi(&u, bnd, Solve::Divergence, solve);
             rep.div_iters = it;
+            rep.div_err = err;
         }
 
         // non-pressure accelerations
@@ -333,6 +408,7 @@ impl CpuSolver {
                     &mut self.p.pos,
                     &mut self.flags,
                 );
+                self.wall.begin();
                 if f.method == Method::Dfsph {
                     // density solve: full warm start from the last step's κ, then Jacobi iterations
                     let (rho, kap) = (&self.density, &self.p.kappa);
@@ -340,58 +416,9 @@ impl CpuSolver {
                         .par_iter_mut()
                         .enumerate()
                         .for_each(|(i, pr)| *pr = kap[i] / rho[i]);
-                    apply(
-                        &u,
-                        &self.p.pos,
-                        &self.cell_start,
-                        bnd,
-                        &self.pr,
-                        &self.density,
-                        true,
-                        &mut self.bpr,
-                        &mut self.p.vel,
-                        &mut self.amag,
-                    );
-                    let mut it = 0;
-                    loop {
-                        let fluid = Set {
-                            pos: &self.p.pos,
-                            start: &self.cell_start,
-                        };
-                        pressure::pressure(
-                            &u,
-                            fluid,
-                            bnd,
-                            &self.p.vel,
-                            &self.density,
-                            &self.alpha,
-                            pressure::Out {
-                                kappa: &mut self.p.kappa,
-                                pr: &mut self.pr,
-                                err: &mut self.err,
-                            },
-                        );
-                        rep.dens_err = mean(&self.err, n);
-                        if it >= solve.min_iters && rep.dens_err <= solve.density_tol as f64
-                            || it >= solve.max_iters
-                        {
-                            break;
-                        }
-                        apply(
-                            &u,
-                            &self.p.pos,
-                            &self.cell_start,
-                            bnd,
-                            &self.pr,
-                            &self.density,
-                            false,
-                            &mut self.bpr,
-                            &mut self.p.vel,
-                            &mut self.amag,
-                        );
-                        it += 1;
-                    }
+                    let (it, err) = self.jacobi(&u, bnd, Solve::Density, solve);
                     rep.dens_iters = it;
+                    rep.dens_err = err;
                 } else {
                     let fluid = Set {
                         pos: &self.p.pos,
@@ -411,18 +438,7 @@ impl CpuSolver {
                         },
                     );
                     rep.dens_err = mean(&self.err, n);
-                    apply(
-                        &u,
-                        &self.p.pos,
-                        &self.cell_start,
-                        bnd,
-                        &self.pr,
-                        &self.density,
-                        true,
-                        &mut self.bpr,
-                        &mut self.p.vel,
-                        &mut self.amag,
-                    );
+                    self.apply(&u, bnd, Total::Pr, true);
                     rep.a_max = common::max(&self.amag[..n]);
                 }
                 let mut du = u;
@@ -507,26 +523,6 @@ impl CpuSolver {
         rep.v_max = vmax;
         rep
     }
-}
-
-/// `wall_pressure` then `pressure_accel`: applies the pressure field `pr` (a total when `total`,
-/// else a Jacobi increment) with the walls continuing it.
-#[allow(clippy::too_many_arguments)]
-fn apply(
-    u: &SimUniforms,
-    pos: &[Vec4],
-    start: &[u32],
-    bnd: Set<'_>,
-    pr: &[f32],
-    density: &[f32],
-    total: bool,
-    bpr: &mut [f32],
-    vel: &mut [Vec4],
-    amag: &mut [f32],
-) {
-    let fluid = Set { pos, start };
-    wall_pressure::wall_pressure(u, fluid, bnd, pr, density, total, bpr);
-    pressure_accel::pressure_accel(u, fluid, bnd, pr, bpr, vel, amag);
 }
 
 fn mean(err: &[f32], n: usize) -> f64 {

@@ -1,6 +1,6 @@
 //! Stage `pressure`: the pressure variable of each method.
 //! - dfsph: one Jacobi iteration of the density solve (predict part): ρ*ᵢ = ρᵢ + dt Σⱼ m (vᵢ − vⱼ)·∇Wᵢⱼ
-//!   + dt Σₖ Ψₖ vᵢ·∇Wᵢₖ; κ increment ω(ρ* − ρ0)/dt²·αᵢ (relaxed Jacobi, ω = [`JACOBI_OMEGA`]),
+//!   \+ dt Σₖ Ψₖ vᵢ·∇Wᵢₖ; κ increment ω(ρ* − ρ0)/dt²·αᵢ (relaxed Jacobi, ω = [`JACOBI_OMEGA`]),
 //!   projected so the accumulated κ stays ≥ 0 (it may decrease, so a warm start cannot ratchet);
 //!   `pr` = applied increment / ρᵢ; `err` = the complementarity residual |ρ* − ρ0|/ρ0 where κ > 0
 //!   and max(ρ* − ρ0, 0)/ρ0 where κ = 0 (a warm start that over-pushes must be taken back).

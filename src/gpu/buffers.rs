@@ -102,11 +102,12 @@ impl Buffers {
         let nb = u64::from(s.boundary.max(1));
         let nc = u64::from(s.cells) + 1;
         let cand = u64::from(s.candidates.max(1));
-        let singles: [(&'static str, u64, wgpu::BufferUsages); 12] = [
+        let singles: [(&'static str, u64, wgpu::BufferUsages); 13] = [
             ("cell_start", nc * 4, STORAGE),
             ("bpos", nb * 16, STORAGE),
             ("bstart", nc * 4, STORAGE),
             ("bpr", nb * 4, STORAGE),
+            ("bapplied", nb * 4, STORAGE),
             ("partials", cap.div_ceil(2048).max(1) * 4, STORAGE),
             ("ctrl", 64, STORAGE),
             ("args", 48, STORAGE.union(wgpu::BufferUsages::INDIRECT)),

@@ -264,19 +264,6 @@ impl GpuSolver {
         }
         let scan_cells = ScanPlan::new(&ctx, &pipes, bufs.get("cell_start")?, cells + 1)?;
         let scan_keep = ScanPlan::new(&ctx, &pipes, bufs.get("keep")?, capacity + 1)?;
-        // statics
-        if boundary > 0 {
-            ctx.queue.write_buffer(
-                bufs.get("bpos")?,
-                0,
-                bytemuck::cast_slice(&statics.boundary),
-            );
-        }
-        ctx.queue.write_buffer(
-            bufs.get("bstart")?,
-            0,
-            bytemuck::cast_slice(&statics.boundary_start),
-        );
         let obstacles: Vec<GpuObstacle> = statics.obstacles.iter().map(GpuObstacle::new).collect();
         if !obstacles.is_empty() {
             ctx.queue
@@ -316,9 +303,39 @@ impl GpuSolver {
             error: None,
             obstacles,
         };
+        s.upload_statics(statics)?;
         s.upload(p)?;
         s.ctx.wait()?;
         Ok(s)
+    }
+
+    /// Uploads the sorted boundary (w = Ψ) and its cell index: at start-up, and again when Ψ
+    /// changes ([`Backend::update_statics`], a solver switch to or from the seed's kernel). The
+    /// boundary count and grid are fixed for the scene, so the buffers keep their sizes.
+    fn upload_statics(&mut self, statics: &Statics) -> GpuResult<()> {
+        if statics.boundary.len() != self.sizes.boundary as usize
+            || statics.boundary_start.len() != self.sizes.cells as usize + 1
+        {
+            return Err(GpuError::Capacity(format!(
+                "statics changed size: {} boundary particles (buffers for {}), {} cell starts",
+                statics.boundary.len(),
+                self.sizes.boundary,
+                statics.boundary_start.len()
+            )));
+        }
+        if !statics.boundary.is_empty() {
+            self.ctx.queue.write_buffer(
+                self.bufs.get("bpos")?,
+                0,
+                bytemuck::cast_slice(&statics.boundary),
+            );
+        }
+        self.ctx.queue.write_buffer(
+            self.bufs.get("bstart")?,
+            0,
+            bytemuck::cast_slice(&statics.boundary_start),
+        );
+        Ok(())
     }
 
     /// The adapter report (name, backend, limits).
@@ -623,20 +640,16 @@ impl GpuSolver {
         density: bool,
         k: u32,
     ) -> GpuResult<()> {
-        let (predict, check) = if density {
-            ("pressure", "control.dens")
+        let (predict, check, wall) = if density {
+            ("pressure", "control.dens", "wall_pressure.kappa")
         } else {
-            ("divergence", "control.div")
+            ("divergence", "control.div", "wall_pressure.kappa_v")
         };
         for _ in 0..k {
             self.dispatch(enc, predict, Work::Indirect(ARGS_PARTICLES))?;
             self.dispatch(enc, "reduce.err", Work::Indirect(ARGS_REDUCE))?;
             self.dispatch(enc, check, Work::Groups(1))?;
-            self.dispatch(
-                enc,
-                "wall_pressure.increment",
-                Work::Indirect(ARGS_BOUNDARY),
-            )?;
+            self.dispatch(enc, wall, Work::Indirect(ARGS_BOUNDARY))?;
             self.dispatch(enc, "pressure_accel", Work::Indirect(ARGS_PARTICLES))?;
         }
         Ok(())
@@ -929,7 +942,9 @@ impl GpuSolver {
         self.dispatch(&mut enc, "density", Work::Threads(n))?;
         if f.method == Method::Dfsph {
             self.dispatch(&mut enc, "dfsph_alpha", Work::Threads(n))?;
-            self.dispatch(&mut enc, "wall_pressure.increment", Work::Threads(nb))?;
+            // divergence solve: Wall::begin, then apply the warm start (fused into dfsph_alpha)
+            enc.clear_buffer(self.bufs.get("bapplied")?, 0, None);
+            self.dispatch(&mut enc, "wall_pressure.kappa_v", Work::Threads(nb))?;
             self.dispatch(&mut enc, "pressure_accel", Work::Threads(n))?;
             enc = self.solve(enc, false, solve)?;
         }
@@ -953,13 +968,15 @@ impl GpuSolver {
             Method::Dfsph | Method::Wcsph => {
                 self.dispatch(&mut enc, "integrate.kick", Work::Threads(n))?;
                 if f.method == Method::Dfsph {
-                    // density solve: warm start (fused into the kick), apply, then iterate
-                    self.dispatch(&mut enc, "wall_pressure.total", Work::Threads(nb))?;
+                    // density solve: warm start (fused into the kick), Wall::begin, apply,
+                    // then iterate
+                    enc.clear_buffer(self.bufs.get("bapplied")?, 0, None);
+                    self.dispatch(&mut enc, "wall_pressure.kappa", Work::Threads(nb))?;
                     self.dispatch(&mut enc, "pressure_accel", Work::Threads(n))?;
                     enc = self.solve(enc, true, solve)?;
                 } else {
                     self.dispatch(&mut enc, "pressure", Work::Threads(n))?;
-                    self.dispatch(&mut enc, "wall_pressure.total", Work::Threads(nb))?;
+                    self.dispatch(&mut enc, "wall_pressure.pr", Work::Threads(nb))?;
                     self.dispatch(&mut enc, "pressure_accel", Work::Threads(n))?;
                     self.dispatch(&mut enc, "reduce.excess", Work::Groups(reduce_groups))?;
                     self.dispatch(&mut enc, "control.finish", Work::Groups(1))?;
@@ -1151,6 +1168,11 @@ impl Backend for GpuSolver {
     }
     fn request_frame(&mut self) {
         self.want_frame = true;
+    }
+    fn update_statics(&mut self, statics: &Statics) {
+        if let Err(e) = self.upload_statics(statics) {
+            self.error.get_or_insert(e);
+        }
     }
     fn take_error(&mut self) -> Option<String> {
         self.error.take().map(|e| e.to_string())

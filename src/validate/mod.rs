@@ -9,7 +9,7 @@ use crate::params::Method;
 use serde::Serialize;
 
 /// Common settings of a validation run.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct CaseConfig {
     /// Solver method.
     pub solver: Method,
@@ -21,6 +21,8 @@ pub struct CaseConfig {
     pub c0: Option<f64>,
     /// Seed neighbour cap override.
     pub seed_cap: Option<i64>,
+    /// Further parameter overrides (`name`, value).
+    pub extra: Vec<(String, crate::ParamValue)>,
     /// The backend to run on.
     #[serde(skip)]
     pub backend: crate::gpu::BackendChoice,
@@ -35,6 +37,7 @@ impl CaseConfig {
             density_tol_pct: None,
             c0: None,
             seed_cap: None,
+            extra: Vec::new(),
             backend: crate::gpu::BackendChoice::Cpu,
         }
     }
@@ -47,6 +50,43 @@ impl CaseConfig {
         let choice = self.backend;
         crate::Simulation::try_with_backend(scene, |s, p| crate::gpu::make_backend(choice, s, p))
             .map_err(|e| crate::solver::SolverError::Backend(e.to_string()))
+    }
+
+    /// A closed box `[0, domain_max]` with one fluid block `[0, block_max]` at rest, at spacing `dp`,
+    /// with this config's parameter overrides.
+    pub fn scene(
+        &self,
+        name: &str,
+        dp: f64,
+        domain_max: [f64; 3],
+        block_max: [f64; 3],
+        duration: f64,
+    ) -> crate::Scene {
+        use crate::scene::{Domain, FluidBlock, SceneFile};
+        let mut params = serde_yaml_ng::Mapping::new();
+        params.insert("particle_spacing".into(), dp.into());
+        for (k, v) in self.overrides() {
+            params.insert(k.into(), serde_yaml_ng::to_value(&v).unwrap_or_default());
+        }
+        let file = SceneFile {
+            name: name.to_string(),
+            domain: Domain {
+                min: [0.0; 3],
+                max: domain_max,
+            },
+            capacity: None,
+            duration: Some(duration),
+            params,
+            fluid_blocks: vec![FluidBlock {
+                min: [0.0; 3],
+                max: block_max,
+                velocity: [0.0; 3],
+            }],
+            obstacles: vec![],
+            emitters: vec![],
+            sinks: vec![],
+        };
+        crate::Scene::from_file(file).expect("the validation scenes are valid by construction")
     }
 
     /// The parameter overrides this config implies (beyond spacing and solver).
@@ -62,6 +102,7 @@ impl CaseConfig {
         if let Some(c) = self.seed_cap {
             v.push(("seed_neighbor_cap".into(), Integer(c)));
         }
+        v.extend(self.extra.iter().cloned());
         v
     }
 }

@@ -63,7 +63,7 @@ pub fn assert_close(name: &str, gpu: &[f32], cpu: &[f32], tol: f64) {
     let mut worst = (0.0f64, 0usize);
     for (i, (&g, &c)) in gpu.iter().zip(cpu).enumerate() {
         let e = ((g as f64) - (c as f64)).abs() / scale;
-        if !(e <= worst.0) {
+        if e.is_nan() || e > worst.0 {
             worst = (e, i);
         }
     }
@@ -71,7 +71,7 @@ pub fn assert_close(name: &str, gpu: &[f32], cpu: &[f32], tol: f64) {
         "{name}: worst relative difference {:.3e} at {} (scale {scale:.3e})",
         worst.0, worst.1
     );
-    if !(worst.0 <= tol) {
+    if worst.0.is_nan() || worst.0 > tol {
         let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
         let _ = std::fs::write(dir.join(format!("{name}.gpu.txt")), format!("{gpu:?}"));
         let _ = std::fs::write(dir.join(format!("{name}.cpu.txt")), format!("{cpu:?}"));
