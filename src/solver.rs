@@ -251,6 +251,9 @@ pub enum SolverError {
     /// A rejected emitter or sink.
     #[error("{0}")]
     Invalid(String),
+    /// The backend failed (GPU device lost, validation error): rebuild it or fall back to CPU.
+    #[error("backend failure: {0}")]
+    Backend(String),
 }
 
 /// Per-step report of a backend.
@@ -350,6 +353,15 @@ pub trait Backend: Send {
     fn frame(&mut self, u: &SimUniforms, out: &mut Frame);
     /// Replaces the persistent state.
     fn load(&mut self, p: &Particles);
+    /// Asks for a frame of the state after the next step. The GPU copies it inside that step's
+    /// own submit into the free half of a double buffer, so the [`Backend::frame`] that follows
+    /// costs no extra GPU round trip and never stalls a step. The CPU ignores it.
+    fn request_frame(&mut self) {}
+    /// The error a failed step left behind (GPU: device loss, validation), if any; the step
+    /// that failed reported `finite = false`.
+    fn take_error(&mut self) -> Option<String> {
+        None
+    }
     /// The statics changed (the boundary mass after a switch to or from the seed's kernel);
     /// backends that keep a copy re-upload it. The CPU backend reads them every step.
     fn update_statics(&mut self, _statics: &Statics) {}
@@ -399,6 +411,29 @@ impl Simulation {
         Simulation::with_backend(scene, |statics, particles| {
             Box::new(CpuSolver::new(statics, particles))
         })
+    }
+
+    /// Builds a simulation of a scene on the backend `make` returns, or `make`'s error (the GPU
+    /// backend's typed error, so the caller can fall back to the CPU).
+    pub fn try_with_backend<E>(
+        scene: Scene,
+        make: impl FnOnce(&Statics, Particles) -> Result<Box<dyn Backend>, E>,
+    ) -> Result<Simulation, E> {
+        let mut err = None;
+        let sim = Simulation::with_backend(scene, |s, p| {
+            let fallback = CpuSolver::new(s, Particles::new(0, &[], &[]));
+            match make(s, p) {
+                Ok(b) => b,
+                Err(e) => {
+                    err = Some(e);
+                    Box::new(fallback)
+                }
+            }
+        });
+        match err {
+            Some(e) => Err(e),
+            None => Ok(sim),
+        }
     }
 
     /// Builds a simulation of a scene on the backend `make` returns for the statics and the
@@ -502,6 +537,11 @@ impl Simulation {
     /// The backend's name.
     pub fn backend_name(&self) -> &'static str {
         self.backend.name()
+    }
+    /// Asks the backend to capture the state after the next step for [`Simulation::frame`]
+    /// (the GPU then copies it inside that step's submit instead of a separate round trip).
+    pub fn request_frame(&mut self) {
+        self.backend.request_frame();
     }
     /// The latest frame (positions, velocities, density, pressure, neighbour counts), refreshed
     /// when a step has run since the last call.
@@ -739,6 +779,9 @@ impl Simulation {
         loop {
             let dt = (self.adaptive_dt() * self.dt_factor).max(self.params.dt_min * self.dt_factor);
             let rep = self.try_step(dt as f32);
+            if let Some(e) = self.backend.take_error() {
+                return Err(SolverError::Backend(e));
+            }
             if rep.finite && (rep.v_max as f64) <= self.blowup_speed() {
                 self.t += dt;
                 self.steps += 1;

@@ -48,6 +48,12 @@ build_ros_msgs() {
   echo "msgs ready in $((SECONDS - t0)) s"
 }
 
+# ---- GPU tests on lavapipe (Vulkan on the CPU) ----------------------------------------------------
+install_gpu() {
+  step "lavapipe (mesa-vulkan-drivers, libvulkan1)"
+  install_gpu_deps
+}
+
 # ---- checks and tests -------------------------------------------------------------------------
 run_checks() {
   step "cargo fmt --check"
@@ -63,8 +69,12 @@ run_tests() {
   cargo test --release
 }
 
+# the GPU tests run on lavapipe: WGPU_BACKEND=vulkan, SPH_REQUIRE_GPU=1 (a missing adapter fails)
+source tests/gpu_env.sh
+
 main() {
   if [[ "${1:-}" != --no-install ]]; then
+    install_gpu
     install_ros_system_packages
     install_ros_venv
     build_ros_msgs

@@ -23,6 +23,9 @@ pub struct CaseConfig {
     pub seed_cap: Option<i64>,
     /// Further parameter overrides (`name`, value).
     pub extra: Vec<(String, crate::ParamValue)>,
+    /// The backend to run on.
+    #[serde(skip)]
+    pub backend: crate::gpu::BackendChoice,
 }
 
 impl CaseConfig {
@@ -35,7 +38,18 @@ impl CaseConfig {
             c0: None,
             seed_cap: None,
             extra: Vec::new(),
+            backend: crate::gpu::BackendChoice::Cpu,
         }
+    }
+
+    /// A simulation of `scene` on this config's backend.
+    pub fn simulation(
+        &self,
+        scene: crate::Scene,
+    ) -> Result<crate::Simulation, crate::solver::SolverError> {
+        let choice = self.backend;
+        crate::Simulation::try_with_backend(scene, |s, p| crate::gpu::make_backend(choice, s, p))
+            .map_err(|e| crate::solver::SolverError::Backend(e.to_string()))
     }
 
     /// A closed box `[0, domain_max]` with one fluid block `[0, block_max]` at rest, at spacing `dp`,
