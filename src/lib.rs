@@ -18,6 +18,7 @@
 //! divergence / pressure / pressure_accel / viscosity / surface_normal / surface_tension /
 //! seed_forces → integrate → emit → sink → check` (see [`solver::Features::stages`]).
 
+pub mod bench;
 pub mod cpu;
 pub mod emit;
 pub mod grid;

@@ -1,17 +1,24 @@
 //! `sph_bench`: validation cases, benchmarks and stress runs (DESIGN.md command-line contracts).
 //!
 //! `sph_bench validate <hydrostatic|dam-break> [--solver dfsph|wcsph|seed] [--backend cpu]
-//! [--resolution N] [--json]` runs one validation case and prints its metrics and pass/fail.
+//! [--resolution N] [--json] [--png FILE]` runs one validation case and prints its metrics and
+//! pass/fail. `pareto` runs the run-time/error sweep, `stress` the randomized stability suite,
+//! `render` a side view of any scene at any time.
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
-use sph_fluid::Method;
+use sph_fluid::bench::render::{self, ColorBy, RenderOptions};
+use sph_fluid::bench::{pareto, stress};
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
+use sph_fluid::{Method, Scene, Simulation};
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "sph_bench", about = "sph_fluid validation, benchmarks and stress runs")]
+#[command(
+    name = "sph_bench",
+    about = "sph_fluid validation, benchmarks and stress runs"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -62,7 +69,81 @@ enum Cmd {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Also write a side view (x-z) of the final state (dam break: at the last Martin & Moyce
+        /// point, with their front marked) to this PNG file.
+        #[arg(long)]
+        png: Option<String>,
+        /// Colour of the picture.
+        #[arg(long, value_enum, default_value = "speed")]
+        color: Color,
     },
+    /// Run time against error: every method on the dam break and the hydrostatic tank.
+    Pareto {
+        /// Output folder for pareto.csv, pareto.md and pareto.png.
+        #[arg(long, default_value = "target/pareto")]
+        out: String,
+        /// The reduced sweep (resolution 10 only; a few minutes on 2 cores).
+        #[arg(long)]
+        quick: bool,
+        /// Replace the resolution lists, e.g. --resolutions 10,20,40,80.
+        #[arg(long, value_delimiter = ',')]
+        resolutions: Option<Vec<usize>>,
+        /// Print one JSON object per row.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The randomized stability suite.
+    Stress {
+        /// Number of cases.
+        #[arg(long, default_value_t = 50)]
+        cases: usize,
+        /// Seed of the first case (case k uses seed + k).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Backend.
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        /// Print a JSON summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// A side view (x-z) of a scene at a simulated time.
+    Render {
+        /// Scene file (YAML); the embedded default when absent.
+        #[arg(long)]
+        scene: Option<String>,
+        /// Simulated time (s).
+        #[arg(long, default_value_t = 0.0)]
+        time: f64,
+        /// Output PNG.
+        #[arg(long)]
+        png: String,
+        /// Colour field.
+        #[arg(long, value_enum, default_value = "speed")]
+        color: Color,
+        /// Picture size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1200x600")]
+        size: String,
+        /// Column width a (m) of a Martin & Moyce dam break: marks their front (automatic for the
+        /// scenes `validate` builds).
+        #[arg(long)]
+        dam_break_a: Option<f64>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum Color {
+    Speed,
+    Pressure,
+}
+
+impl Color {
+    fn by(self) -> ColorBy {
+        match self {
+            Color::Speed => ColorBy::Speed,
+            Color::Pressure => ColorBy::Pressure,
+        }
+    }
 }
 
 /// A target: (metric, limit) with `value <= limit` passing.
@@ -74,25 +155,110 @@ fn main() -> Result<()> {
     env_logger_init();
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Validate { case, solver, backend, resolution, density_tol, c0, seed_cap, set, duration, json } => {
+        Cmd::Pareto {
+            out,
+            quick,
+            resolutions,
+            json,
+        } => return pareto(&out, quick, resolutions.as_deref(), json),
+        Cmd::Stress {
+            cases,
+            seed,
+            backend,
+            json,
+        } => {
             if backend == Backend::Gpu {
                 bail!("the GPU backend is not built yet (issue: GPU backend); use --backend cpu");
             }
-            let Some(method) = Method::parse(&solver) else { bail!("unknown solver `{solver}`: dfsph, wcsph or seed") };
+            return stress(cases, seed, json);
+        }
+        Cmd::Render {
+            scene,
+            time,
+            png,
+            color,
+            size,
+            dam_break_a,
+        } => {
+            let scene = match scene {
+                Some(p) => Scene::load(&p)?,
+                None => Scene::default_scene(),
+            };
+            let (w, h) = parse_size(&size)?;
+            let a = dam_break_a.or_else(|| {
+                scene
+                    .file
+                    .name
+                    .starts_with("dam-break-")
+                    .then_some(dam_break::A)
+            });
+            let mut sim = Simulation::new(scene);
+            sim.run_until(time, |_, _| {})?;
+            let opt = RenderOptions {
+                width: w,
+                height: h,
+                color: color.by(),
+                dam_break_a: a,
+                title: format!(
+                    "{} at t = {:.3} s ({} particles)",
+                    sim.scene().file.name,
+                    sim.time(),
+                    sim.len()
+                ),
+            };
+            render::render_sim(&mut sim, &png, &opt)?;
+            println!("wrote {png} ({w}x{h})");
+        }
+        Cmd::Validate {
+            case,
+            solver,
+            backend,
+            resolution,
+            density_tol,
+            c0,
+            seed_cap,
+            set,
+            duration,
+            json,
+            png,
+            color,
+        } => {
+            if backend == Backend::Gpu {
+                bail!("the GPU backend is not built yet (issue: GPU backend); use --backend cpu");
+            }
+            let Some(method) = Method::parse(&solver) else {
+                bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
+            };
             let res = resolution.unwrap_or(match case {
                 Case::Hydrostatic => 16,
                 Case::DamBreak => 16,
             });
-            let extra = set.iter().map(|kv| parse_set(kv)).collect::<Result<Vec<_>>>()?;
-            let cfg = CaseConfig { solver: method, resolution: res, density_tol_pct: density_tol, c0, seed_cap, extra };
+            let extra = set
+                .iter()
+                .map(|kv| parse_set(kv))
+                .collect::<Result<Vec<_>>>()?;
+            let cfg = CaseConfig {
+                solver: method,
+                resolution: res,
+                density_tol_pct: density_tol,
+                c0,
+                seed_cap,
+                extra,
+            };
             let t0 = Instant::now();
+            let mut final_sim = None;
             let (value, targets, pass) = match case {
                 Case::Hydrostatic => {
-                    let (r, _) = hydrostatic::run(&cfg, duration)?;
+                    let (r, sim) = hydrostatic::run(&cfg, duration)?;
+                    final_sim = Some(sim);
                     let p_lim = if method == Method::Dfsph { 2.0 } else { 3.0 };
                     let targets = vec![
                         ("pressure_error_pct", r.pressure_error_pct, p_lim),
-                        ("density_error_avg_pct", r.density_error_avg_pct, if method == Method::Dfsph { 0.1 } else { 2.0 }),
+                        (
+                            "density_error_avg_pct",
+                            r.density_error_avg_pct,
+                            if method == Method::Dfsph { 0.1 } else { 2.0 },
+                        ),
                         ("boundary_corrections", r.boundary_corrections as f64, 0.0),
                         ("nan_count", r.nan_count as f64, 0.0),
                     ];
@@ -111,6 +277,43 @@ fn main() -> Result<()> {
                 }
             };
             let wall = t0.elapsed().as_secs_f64();
+            if let Some(path) = &png {
+                let opt = RenderOptions {
+                    color: color.by(),
+                    ..RenderOptions::default()
+                };
+                match (case, final_sim) {
+                    (Case::Hydrostatic, Some(mut sim)) => {
+                        let opt = RenderOptions {
+                            title: format!(
+                                "hydrostatic ({}, H/dp = {res}) at t = {:.2} s",
+                                method.name(),
+                                sim.time()
+                            ),
+                            ..opt
+                        };
+                        render::render_sim(&mut sim, path, &opt)?;
+                    }
+                    _ => {
+                        // the dam break: rerun to the last measured front point and mark it
+                        let mut sim = Simulation::new(dam_break::scene(&cfg));
+                        sim.run_until(pareto::dam_t_end() - 2e-3, |_, _| {})?;
+                        let opt = RenderOptions {
+                            dam_break_a: Some(dam_break::A),
+                            title: format!(
+                                "dam break ({}, a/dp = {res}) at t = {:.3} s",
+                                method.name(),
+                                sim.time()
+                            ),
+                            ..opt
+                        };
+                        render::render_sim(&mut sim, path, &opt)?;
+                    }
+                }
+                if !json {
+                    println!("wrote {path}");
+                }
+            }
             let name = match case {
                 Case::Hydrostatic => "hydrostatic",
                 Case::DamBreak => "dam-break",
@@ -127,7 +330,11 @@ fn main() -> Result<()> {
                 }
                 println!("{obj}");
             } else {
-                println!("{name} ({}, cpu, resolution {res}): {:.1} s wall", method.name(), wall);
+                println!(
+                    "{name} ({}, cpu, resolution {res}): {:.1} s wall",
+                    method.name(),
+                    wall
+                );
                 if let Some(v) = value.as_object() {
                     for (k, x) in v {
                         if k != "front" {
@@ -136,7 +343,10 @@ fn main() -> Result<()> {
                     }
                 }
                 for (k, v, lim) in &targets {
-                    println!("  target {k:<21} {v:>10.4} <= {lim:<8} {}", if v <= lim { "PASS" } else { "FAIL" });
+                    println!(
+                        "  target {k:<21} {v:>10.4} <= {lim:<8} {}",
+                        if v <= lim { "PASS" } else { "FAIL" }
+                    );
                 }
                 println!("{}", if pass { "PASS" } else { "FAIL" });
             }
@@ -148,9 +358,106 @@ fn main() -> Result<()> {
     Ok(())
 }
 
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let Some((w, h)) = s.split_once('x') else {
+        bail!("--size expects WIDTHxHEIGHT, got `{s}`")
+    };
+    let (w, h): (u32, u32) = (w.parse()?, h.parse()?);
+    if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
+        bail!("--size {s}: each side must be 64..8192 px");
+    }
+    Ok((w, h))
+}
+
+fn pareto(out: &str, quick: bool, resolutions: Option<&[usize]>, json: bool) -> Result<()> {
+    let plan = pareto::plan(quick, resolutions);
+    let bar = indicatif::ProgressBar::new(plan.jobs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .progress_chars("=> "),
+    );
+    let mut rows = Vec::new();
+    for job in &plan.jobs {
+        bar.set_message(format!(
+            "{} {} {} res {}",
+            job.case.name(),
+            job.method.method(),
+            job.method.settings(),
+            job.resolution
+        ));
+        let row = pareto::run_job(job, plan.hydro_t)?;
+        if json {
+            bar.suspend(|| println!("{}", serde_json::to_string(&row).unwrap_or_default()));
+        }
+        rows.push(row);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    pareto::write_all(&rows, out)?;
+    if !json {
+        print!("{}", pareto::markdown(&rows));
+        println!("wrote {out}/pareto.csv, {out}/pareto.md, {out}/pareto.png");
+    }
+    if !cfg!(feature = "salva") {
+        eprintln!(
+            "note: salva3d is not compiled in; build with --features salva for the peer rows"
+        );
+    }
+    Ok(())
+}
+
+fn stress(cases: usize, seed: u64, json: bool) -> Result<()> {
+    let bar = indicatif::ProgressBar::new(cases as u64);
+    if json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut results = Vec::new();
+    for k in 0..cases {
+        let s = seed + k as u64;
+        let case = stress::generate(s);
+        let r = stress::run_case_caught(&case, &Simulation::new);
+        if !r.failures.is_empty() {
+            bar.suspend(|| {
+                eprintln!("FAIL seed {s}: {}", r.failures.join(" | "));
+                eprintln!("case: {}", serde_json::to_string(&case).unwrap_or_default());
+                eprintln!("reproduce: sph_bench stress --cases 1 --seed {s}");
+            });
+        }
+        results.push(r);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let sum = stress::summarize("cpu", &results);
+    if json {
+        println!("{}", serde_json::to_string(&sum)?);
+    } else {
+        println!(
+            "stress (cpu): {} cases, {} failures, {} steps; worst: {} non-finite, {:.4} dp outside the domain, {:.4} dp inside obstacles, density {:.3}..{:.3} rho0, kinetic energy {:.3} x budget; {} escape corrections, {} rollbacks",
+            sum.cases,
+            sum.failures,
+            sum.steps,
+            sum.worst.nonfinite,
+            sum.worst.outside_domain_dp,
+            sum.worst.inside_obstacle_dp,
+            sum.worst.density_ratio_min,
+            sum.worst.density_ratio_max,
+            sum.worst.energy_ratio,
+            sum.escapes,
+            sum.rollbacks
+        );
+    }
+    if sum.failures > 0 {
+        std::process::exit(1);
+    }
+    Ok(())
+}
+
 /// Parses `name=value` into a parameter change (numbers, booleans, [a, b, c] arrays, strings).
 fn parse_set(kv: &str) -> Result<(String, sph_fluid::ParamValue)> {
-    let Some((k, v)) = kv.split_once('=') else { bail!("--set expects NAME=VALUE, got `{kv}`") };
+    let Some((k, v)) = kv.split_once('=') else {
+        bail!("--set expects NAME=VALUE, got `{kv}`")
+    };
     let yaml: serde_yaml_ng::Value = serde_yaml_ng::from_str(v)?;
     let value = sph_fluid::scene::yaml_to_param(k, &yaml)?;
     if sph_fluid::FluidParams::spec(k).is_none() {
