@@ -381,7 +381,7 @@ fn run_salva(
             } else {
                 None
             };
-            row.note = "salva3d exposes no pressure field (its DFSPH stiffness and densities are private): no pressure error; density error = fluid summation density of interior particles (>= h from walls) from its positions".into();
+            row.note = "it exposes no pressure field (its DFSPH stiffness and densities are private): no pressure error; density error = fluid summation density of interior particles (>= h from walls) from its positions".into();
         }
     }
     row.escaped = s
@@ -493,7 +493,7 @@ pub fn markdown(rows: &[Row]) -> String {
     let notes: Vec<String> = rows
         .iter()
         .filter(|r| !r.note.is_empty())
-        .map(|r| format!("{} {}", r.method, r.note))
+        .map(|r| format!("{}: {}", r.method, r.note))
         .collect();
     let mut notes_u = notes.clone();
     notes_u.dedup();
@@ -607,8 +607,10 @@ pub fn plot(rows: &[Row], path: &str) -> Result<(), BenchError> {
                 .configure_mesh()
                 .x_desc("wall s per simulated s (cpu)")
                 .y_desc("error (%)")
-                .x_label_formatter(&|v| format!("{v:.3}"))
-                .y_label_formatter(&|v| format!("{v:.3}"))
+                .x_labels(6)
+                .y_labels(8)
+                .x_label_formatter(&|v| num(*v))
+                .y_label_formatter(&|v| num(*v))
                 .draw()
                 .map_err(plot_err)?;
         }
@@ -686,6 +688,10 @@ pub fn plot(rows: &[Row], path: &str) -> Result<(), BenchError> {
     }
     root.present().map_err(plot_err)?;
     Ok(())
+}
+
+fn num(v: f64) -> String {
+    if v >= 10.0 { format!("{v:.0}") } else if v >= 1.0 { format!("{v:.1}") } else { format!("{v:.3}") }
 }
 
 /// Settings without the resolved c0 value (series are per setting, not per resolution).

@@ -297,7 +297,7 @@ fn main() -> Result<()> {
                     _ => {
                         // the dam break: rerun to the last measured front point and mark it
                         let mut sim = Simulation::new(dam_break::scene(&cfg));
-                        sim.run_until(pareto::dam_t_end() - 2e-3, |_, _| {})?;
+                        sim.run_until(0.95 * (pareto::dam_t_end() - 2e-3), |_, _| {})?;
                         let opt = RenderOptions {
                             dam_break_a: Some(dam_break::A),
                             title: format!(
