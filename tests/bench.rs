@@ -17,10 +17,17 @@ fn tmp(name: &str) -> String {
 #[test]
 fn pareto_quick_has_every_method_row() {
     let out = tmp("pareto");
-    let o = bench().args(["pareto", "--quick", "--json", "--out", &out]).output().expect("runs");
+    let o = bench()
+        .args(["pareto", "--quick", "--json", "--out", &out])
+        .output()
+        .expect("runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(format!("{out}/pareto.csv")).expect("pareto.csv");
-    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     let mut expected = vec![
         ("dfsph", "tol=1%"),
         ("dfsph", "tol=0.1%"),
@@ -45,26 +52,52 @@ fn pareto_quick_has_every_method_row() {
             assert!(wall > 0.0 && per > 0.0, "{r:?}");
             // the case's error metric is present and finite
             let col = if case == "dam-break" { 10 } else { 12 };
-            let e: f64 = r[col].parse().unwrap_or_else(|_| panic!("metric missing: {r:?}"));
+            let e: f64 = r[col]
+                .parse()
+                .unwrap_or_else(|_| panic!("metric missing: {r:?}"));
             assert!(e.is_finite() && e >= 0.0, "{r:?}");
         }
     }
     // one JSON object per row
     let stdout = String::from_utf8_lossy(&o.stdout);
-    let objs: Vec<serde_json::Value> = stdout.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
+    let objs: Vec<serde_json::Value> = stdout
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
     assert_eq!(objs.len(), rows.len());
-    for k in ["method", "settings", "backend", "resolution", "particles", "wall_s", "sim_s", "wall_per_sim_s"] {
+    for k in [
+        "method",
+        "settings",
+        "backend",
+        "resolution",
+        "particles",
+        "wall_s",
+        "sim_s",
+        "wall_per_sim_s",
+    ] {
         assert!(objs.iter().all(|o| o.get(k).is_some()), "{k} missing");
     }
     let png = std::fs::metadata(format!("{out}/pareto.png")).expect("pareto.png");
     assert!(png.len() > 10_000);
-    assert!(std::fs::read_to_string(format!("{out}/pareto.md")).expect("md").contains("| dam-break | dfsph |"));
+    assert!(
+        std::fs::read_to_string(format!("{out}/pareto.md"))
+            .expect("md")
+            .contains("| dam-break | dfsph |")
+    );
 }
 
 #[test]
 fn stress_few_cases_pass() {
-    let o = bench().args(["stress", "--cases", "6", "--seed", "1", "--json"]).output().expect("runs");
-    assert!(o.status.success(), "{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let o = bench()
+        .args(["stress", "--cases", "6", "--seed", "1", "--json"])
+        .output()
+        .expect("runs");
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json summary");
     assert_eq!(v["cases"], 6);
     assert_eq!(v["failures"], 0);
@@ -76,12 +109,21 @@ fn stress_few_cases_pass() {
 fn stress_failure_prints_seed_and_exits_nonzero() {
     // seed 59 is a known failure (tests/stress_regressions.rs); while it is open this checks the
     // failure path, once it is fixed the run passes and there is nothing to check
-    let o = bench().args(["stress", "--cases", "1", "--seed", "59"]).output().expect("runs");
+    let o = bench()
+        .args(["stress", "--cases", "1", "--seed", "59"])
+        .output()
+        .expect("runs");
     if !o.status.success() {
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(e.contains("FAIL seed 59"), "{e}");
-        assert!(e.contains("reproduce: sph_bench stress --cases 1 --seed 59"), "{e}");
-        let case = e.lines().find_map(|l| l.strip_prefix("case: ")).expect("case JSON line");
+        assert!(
+            e.contains("reproduce: sph_bench stress --cases 1 --seed 59"),
+            "{e}"
+        );
+        let case = e
+            .lines()
+            .find_map(|l| l.strip_prefix("case: "))
+            .expect("case JSON line");
         let v: serde_json::Value = serde_json::from_str(case).expect("case is JSON");
         assert_eq!(v["seed"], 59);
     }
@@ -99,7 +141,10 @@ fn render_writes_png_of_the_requested_size() {
     .expect("scene");
     let png = format!("{dir}/tank.png");
     let o = bench()
-        .args(["render", "--scene", &scene, "--time", "0.05", "--png", &png, "--size", "640x360", "--color", "pressure"])
+        .args([
+            "render", "--scene", &scene, "--time", "0.05", "--png", &png, "--size", "640x360",
+            "--color", "pressure",
+        ])
         .output()
         .expect("runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

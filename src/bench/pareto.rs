@@ -691,7 +691,13 @@ pub fn plot(rows: &[Row], path: &str) -> Result<(), BenchError> {
 }
 
 fn num(v: f64) -> String {
-    if v >= 10.0 { format!("{v:.0}") } else if v >= 1.0 { format!("{v:.1}") } else { format!("{v:.3}") }
+    if v >= 10.0 {
+        format!("{v:.0}")
+    } else if v >= 1.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.3}")
+    }
 }
 
 /// Settings without the resolved c0 value (series are per setting, not per resolution).

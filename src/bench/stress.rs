@@ -263,9 +263,7 @@ pub fn generate(seed: u64) -> StressCase {
                 );
                 // distance from the obstacle to the block: sample the block's particles' hull
                 let (lo, hi) = o.bounds();
-                let sep = (0..3)
-                    .any(|a| lo[a] > c[a] + e[a] + dp as f32 || hi[a] < c[a] - e[a] - dp as f32);
-                sep
+                (0..3).any(|a| lo[a] > c[a] + e[a] + dp as f32 || hi[a] < c[a] - e[a] - dp as f32)
             });
             if clear {
                 obstacles.push(o);
