@@ -165,7 +165,7 @@ pub fn plan(quick: bool, resolutions: Option<&[usize]>) -> Plan {
 }
 
 /// One row of the table.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Row {
     /// dfsph, wcsph, seed or salva3d.
     pub method: String,

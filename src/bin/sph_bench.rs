@@ -91,6 +91,10 @@ enum Cmd {
         /// Print one JSON object per row.
         #[arg(long)]
         json: bool,
+        /// Run nothing: rebuild pareto.csv/.md/.png from the JSON rows of earlier runs (files of
+        /// `--json` output, one object per line; repeatable, e.g. to add GPU rows).
+        #[arg(long = "from-json", value_name = "FILE")]
+        from_json: Vec<String>,
     },
     /// The randomized stability suite.
     Stress {
@@ -160,7 +164,28 @@ fn main() -> Result<()> {
             quick,
             resolutions,
             json,
-        } => return pareto(&out, quick, resolutions.as_deref(), json),
+            from_json,
+        } => {
+            if !from_json.is_empty() {
+                let mut rows = Vec::new();
+                for f in &from_json {
+                    for line in std::fs::read_to_string(f)?
+                        .lines()
+                        .filter(|l| l.trim_start().starts_with('{'))
+                    {
+                        rows.push(serde_json::from_str::<pareto::Row>(line)?);
+                    }
+                }
+                pareto::write_all(&rows, &out)?;
+                print!("{}", pareto::markdown(&rows));
+                println!(
+                    "wrote {out}/pareto.csv, {out}/pareto.md, {out}/pareto.png ({} rows)",
+                    rows.len()
+                );
+                return Ok(());
+            }
+            return pareto(&out, quick, resolutions.as_deref(), json);
+        }
         Cmd::Stress {
             cases,
             seed,
