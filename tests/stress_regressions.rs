@@ -40,6 +40,66 @@ fn seed_182() {
     check(182);
 }
 
+#[test]
+#[ignore = "open, reported to the lead: step 30 (t = 0.1550 s): a particle 0.015 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_241() {
+    check(241);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 52 (t = 0.2650 s): a particle 0.015 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_272() {
+    check(272);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 15 (t = 0.0800 s): a particle 0.016 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_308() {
+    check(308);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 58 (t = 0.2950 s): a particle 0.011 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_359() {
+    check(359);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 94 (t = 0.1623 s): a particle 0.014 dp outside the domain; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_483() {
+    check(483);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 70 (t = 0.3163 s): a particle 0.012 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_509() {
+    check(509);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 59 (t = 0.3000 s): a particle 0.031 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_553() {
+    check(553);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 24 (t = 0.1250 s): a particle 0.012 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_575() {
+    check(575);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 105 (t = 0.3229 s): a particle 0.032 dp outside the domain; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_583() {
+    check(583);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: step 53 (t = 0.2700 s): a particle 0.016 dp inside an obstacle; the one-pass obstacle projection of the escape guard (src/cpu/integrate.rs)"]
+fn seed_975() {
+    check(975);
+}
+
 /// The first 20 seeds of the CI run (`--seed 1`) pass.
 #[test]
 fn ci_seeds_pass() {
