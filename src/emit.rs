@@ -69,27 +69,14 @@ impl EmitterDef {
             return Err("emitter name must not be empty".into());
         }
         if !finite3(&self.position) || !finite3(&self.direction) {
-            return Err(format!(
-                "emitter `{}`: position and direction must be finite",
-                self.name
-            ));
+            return Err(format!("emitter `{}`: position and direction must be finite", self.name));
         }
-        let d = Vec3::new(
-            self.direction[0] as f32,
-            self.direction[1] as f32,
-            self.direction[2] as f32,
-        );
+        let d = Vec3::new(self.direction[0] as f32, self.direction[1] as f32, self.direction[2] as f32);
         if d.length() < 1e-6 {
-            return Err(format!(
-                "emitter `{}`: direction {:?} has zero length",
-                self.name, self.direction
-            ));
+            return Err(format!("emitter `{}`: direction {:?} has zero length", self.name, self.direction));
         }
         if !(self.radius.is_finite() && self.radius > 0.0 && self.radius <= 10.0) {
-            return Err(format!(
-                "emitter `{}`: radius = {} m is out of range (0, 10]",
-                self.name, self.radius
-            ));
+            return Err(format!("emitter `{}`: radius = {} m is out of range (0, 10]", self.name, self.radius));
         }
         if !(self.speed.is_finite() && self.speed >= 0.0 && self.speed <= MAX_EMITTER_SPEED) {
             return Err(format!(
@@ -98,17 +85,11 @@ impl EmitterDef {
             ));
         }
         if !self.start.is_finite() || self.start < 0.0 {
-            return Err(format!(
-                "emitter `{}`: start = {} s must be >= 0",
-                self.name, self.start
-            ));
+            return Err(format!("emitter `{}`: start = {} s must be >= 0", self.name, self.start));
         }
         if let Some(stop) = self.stop {
             if !stop.is_finite() || stop <= self.start {
-                return Err(format!(
-                    "emitter `{}`: stop = {stop} s must be after start = {} s",
-                    self.name, self.start
-                ));
+                return Err(format!("emitter `{}`: stop = {stop} s must be after start = {} s", self.name, self.start));
             }
         }
         Ok(())
@@ -121,21 +102,12 @@ impl EmitterDef {
 
     /// Unit direction.
     pub fn dir(&self) -> Vec3 {
-        Vec3::new(
-            self.direction[0] as f32,
-            self.direction[1] as f32,
-            self.direction[2] as f32,
-        )
-        .normalize()
+        Vec3::new(self.direction[0] as f32, self.direction[1] as f32, self.direction[2] as f32).normalize()
     }
 
     /// Disc centre.
     pub fn pos(&self) -> Vec3 {
-        Vec3::new(
-            self.position[0] as f32,
-            self.position[1] as f32,
-            self.position[2] as f32,
-        )
+        Vec3::new(self.position[0] as f32, self.position[1] as f32, self.position[2] as f32)
     }
 
     /// The disc's lattice points (offsets in the disc plane), spacing `dp`.
@@ -170,10 +142,7 @@ impl SinkDef {
             return Err(format!("sink `{}`: corners must be finite", self.name));
         }
         if (0..3).any(|a| self.min[a] >= self.max[a]) {
-            return Err(format!(
-                "sink `{}`: min {:?} must be below max {:?} on every axis",
-                self.name, self.min, self.max
-            ));
+            return Err(format!("sink `{}`: min {:?} must be below max {:?} on every axis", self.name, self.min, self.max));
         }
         Ok(())
     }
@@ -181,7 +150,8 @@ impl SinkDef {
     /// Whether `p` is inside the (enabled) sink.
     #[inline]
     pub fn contains(&self, p: Vec3) -> bool {
-        self.enabled && (0..3).all(|a| (p[a] as f64) >= self.min[a] && (p[a] as f64) <= self.max[a])
+        self.enabled
+            && (0..3).all(|a| (p[a] as f64) >= self.min[a] && (p[a] as f64) <= self.max[a])
     }
 }
 
@@ -202,12 +172,7 @@ impl Emitter {
     /// A fresh emitter; its first layer leaves at `start`.
     pub fn new(def: EmitterDef, dp: f64) -> Self {
         // a full phase: the first active step emits at once
-        Emitter {
-            def,
-            phase: dp,
-            emitted: 0,
-            blocked: 0,
-        }
+        Emitter { def, phase: dp, emitted: 0, blocked: 0 }
     }
 
     /// Advances the phase over `[t, t+dt)` and returns the candidate particles to add

@@ -18,11 +18,7 @@ pub struct CubicSpline {
 impl CubicSpline {
     /// A kernel with support radius `h`.
     pub fn new(h: f32) -> Self {
-        CubicSpline {
-            h,
-            sigma: 8.0 / (PI * h * h * h),
-            inv_h: 1.0 / h,
-        }
+        CubicSpline { h, sigma: 8.0 / (PI * h * h * h), inv_h: 1.0 / h }
     }
 
     /// W(r).
@@ -56,11 +52,7 @@ impl CubicSpline {
     /// ∇W at the separation `x = x_i - x_j` with |x| = r (zero at r = 0).
     #[inline]
     pub fn grad(&self, x: Vec3, r: f32) -> Vec3 {
-        if r <= 1.0e-9 * self.h || r > self.h {
-            Vec3::ZERO
-        } else {
-            x * (self.dw(r) / r)
-        }
+        if r <= 1.0e-9 * self.h || r > self.h { Vec3::ZERO } else { x * (self.dw(r) / r) }
     }
 }
 
@@ -79,12 +71,7 @@ impl SeedKernels {
     pub fn new(h: f32) -> Self {
         let h3 = h * h * h;
         let h6 = h3 * h3;
-        SeedKernels {
-            h,
-            poly6: 315.0 / (64.0 * PI * h6 * h3),
-            spiky: 45.0 / (PI * h6),
-            visc: 45.0 / (PI * h6),
-        }
+        SeedKernels { h, poly6: 315.0 / (64.0 * PI * h6 * h3), spiky: 45.0 / (PI * h6), visc: 45.0 / (PI * h6) }
     }
 
     /// Poly6 density kernel `315/(64π h⁹)(h² − r²)³`.
@@ -110,11 +97,7 @@ impl SeedKernels {
     /// Viscosity Laplacian `45/(π h⁶)(h − r)`.
     #[inline]
     pub fn visc_laplacian(&self, r: f32) -> f32 {
-        if r > self.h {
-            0.0
-        } else {
-            self.visc * (self.h - r)
-        }
+        if r > self.h { 0.0 } else { self.visc * (self.h - r) }
     }
 }
 

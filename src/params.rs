@@ -158,9 +158,7 @@ pub enum ParamError {
     #[error("parameters contradict each other: {0}")]
     Contradiction(String),
     /// The parameter cannot change while the solver runs.
-    #[error(
-        "parameter `{0}` is read-only while running; set it in the scene or at start-up, then reset"
-    )]
+    #[error("parameter `{0}` is read-only while running; set it in the scene or at start-up, then reset")]
     ReadOnly(String),
 }
 
@@ -195,11 +193,7 @@ impl ParamField for f64 {
         }
     }
     fn check(&self, range: &ParamRange) -> Result<(), String> {
-        if float_in(*self, range) {
-            Ok(())
-        } else {
-            Err(self.to_string())
-        }
+        if float_in(*self, range) { Ok(()) } else { Err(self.to_string()) }
     }
 }
 
@@ -270,11 +264,7 @@ impl ParamField for [f64; 3] {
         }
     }
     fn check(&self, range: &ParamRange) -> Result<(), String> {
-        if self.iter().all(|x| float_in(*x, range)) {
-            Ok(())
-        } else {
-            Err(format!("{self:?}"))
-        }
+        if self.iter().all(|x| float_in(*x, range)) { Ok(()) } else { Err(format!("{self:?}")) }
     }
 }
 
@@ -474,11 +464,7 @@ impl FluidParams {
     /// Applies a batch of changes all-or-nothing: every value is checked, then the result is
     /// validated as a whole; on any error `self` is unchanged. With `running`, read-only
     /// parameters are rejected.
-    pub fn set_many(
-        &mut self,
-        changes: &[(String, ParamValue)],
-        running: bool,
-    ) -> Result<(), ParamError> {
+    pub fn set_many(&mut self, changes: &[(String, ParamValue)], running: bool) -> Result<(), ParamError> {
         let mut next = self.clone();
         for (name, value) in changes {
             let spec = Self::spec(name).ok_or_else(|| ParamError::Unknown(name.clone()))?;
@@ -501,11 +487,7 @@ impl FluidParams {
 
     /// Gravity as a single-precision vector.
     pub fn gravity_vec(&self) -> glam::Vec3 {
-        glam::Vec3::new(
-            self.gravity[0] as f32,
-            self.gravity[1] as f32,
-            self.gravity[2] as f32,
-        )
+        glam::Vec3::new(self.gravity[0] as f32, self.gravity[1] as f32, self.gravity[2] as f32)
     }
 }
 
@@ -527,8 +509,7 @@ mod tests {
     #[test]
     fn integer_accepted_for_double() {
         let mut p = FluidParams::default();
-        p.set("viscosity", &ParamValue::Integer(1))
-            .expect("int for double");
+        p.set("viscosity", &ParamValue::Integer(1)).expect("int for double");
         assert_eq!(p.viscosity, 1.0);
     }
 }

@@ -50,10 +50,7 @@ pub enum SceneError {
 }
 
 fn invalid(key: impl Into<String>, message: impl Into<String>) -> SceneError {
-    SceneError::Invalid {
-        key: key.into(),
-        message: message.into(),
-    }
+    SceneError::Invalid { key: key.into(), message: message.into() }
 }
 
 /// The domain box. Fluid never leaves it; its six faces are walls.
@@ -123,11 +120,7 @@ impl Obstacle {
             self.sdf(p + Vec3::Y * e) - self.sdf(p - Vec3::Y * e),
             self.sdf(p + Vec3::Z * e) - self.sdf(p - Vec3::Z * e),
         );
-        if g.length() > 0.0 {
-            g.normalize()
-        } else {
-            Vec3::Z
-        }
+        if g.length() > 0.0 { g.normalize() } else { Vec3::Z }
     }
 
     /// The bounding box (min, max).
@@ -198,21 +191,14 @@ pub fn v3(a: &[f64; 3]) -> Vec3 {
 }
 
 fn check_finite(key: &str, v: &[f64; 3]) -> Result<(), SceneError> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(invalid(key, format!("{v:?} is not finite")))
-    }
+    if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(invalid(key, format!("{v:?} is not finite"))) }
 }
 
 fn check_box(key: &str, min: &[f64; 3], max: &[f64; 3]) -> Result<(), SceneError> {
     check_finite(&format!("{key}.min"), min)?;
     check_finite(&format!("{key}.max"), max)?;
     if (0..3).any(|a| min[a] >= max[a]) {
-        return Err(invalid(
-            format!("{key}.max"),
-            format!("max {max:?} must exceed min {min:?} on every axis"),
-        ));
+        return Err(invalid(format!("{key}.max"), format!("max {max:?} must exceed min {min:?} on every axis")));
     }
     Ok(())
 }
@@ -228,11 +214,9 @@ pub fn yaml_to_param(key: &str, v: &serde_yaml_ng::Value) -> Result<ParamValue, 
         Value::Sequence(seq) if seq.iter().all(|x| x.is_number()) => {
             ParamValue::DoubleArray(seq.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
         }
-        Value::Sequence(seq) if seq.iter().all(|x| x.is_string()) => ParamValue::StringArray(
-            seq.iter()
-                .map(|x| x.as_str().unwrap_or_default().to_string())
-                .collect(),
-        ),
+        Value::Sequence(seq) if seq.iter().all(|x| x.is_string()) => {
+            ParamValue::StringArray(seq.iter().map(|x| x.as_str().unwrap_or_default().to_string()).collect())
+        }
         other => return Err(invalid(key, format!("unsupported value {other:?}"))),
     })
 }
@@ -249,17 +233,13 @@ impl Scene {
 
     /// Reads, parses and validates a scene file.
     pub fn load(path: &str) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-            path: path.to_string(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_string(), source })?;
         Scene::from_yaml(&text)
     }
 
     /// The embedded default scene.
     pub fn default_scene() -> Scene {
-        Scene::from_yaml(DEFAULT_SCENE_YAML)
-            .expect("the embedded default scene is tested to be valid")
+        Scene::from_yaml(DEFAULT_SCENE_YAML).expect("the embedded default scene is tested to be valid")
     }
 
     /// Validates a parsed file and builds the particles.
@@ -271,16 +251,10 @@ impl Scene {
     pub fn file_params(file: &SceneFile) -> Result<FluidParams, SceneError> {
         let mut overrides = Vec::new();
         for (k, v) in &file.params {
-            let name = k
-                .as_str()
-                .ok_or_else(|| invalid("params", format!("key {k:?} is not a string")))?;
-            overrides.push((
-                name.to_string(),
-                yaml_to_param(&format!("params.{name}"), v)?,
-            ));
+            let name = k.as_str().ok_or_else(|| invalid("params", format!("key {k:?} is not a string")))?;
+            overrides.push((name.to_string(), yaml_to_param(&format!("params.{name}"), v)?));
         }
-        FluidParams::with_overrides(&overrides)
-            .map_err(|e| invalid(format!("params.{}", param_error_key(&e)), e.to_string()))
+        FluidParams::with_overrides(&overrides).map_err(|e| invalid(format!("params.{}", param_error_key(&e)), e.to_string()))
     }
 
     /// Validates a parsed file and builds the particles, with `params` replacing the file's
@@ -288,9 +262,7 @@ impl Scene {
     pub fn build(file: SceneFile, params: Option<FluidParams>) -> Result<Scene, SceneError> {
         let params = match params {
             Some(p) => {
-                p.validate().map_err(|e| {
-                    invalid(format!("params.{}", param_error_key(&e)), e.to_string())
-                })?;
+                p.validate().map_err(|e| invalid(format!("params.{}", param_error_key(&e)), e.to_string()))?;
                 p
             }
             None => Scene::file_params(&file)?,
@@ -301,23 +273,13 @@ impl Scene {
         check_box("domain", &d.min, &d.max)?;
         let (dmin, dmax) = (v3(&d.min), v3(&d.max));
         if (0..3).any(|a| d.max[a] - d.min[a] < 2.0 * dp) {
-            return Err(invalid(
-                "domain",
-                format!(
-                    "the domain must be at least 2 particle spacings ({} m) wide",
-                    2.0 * dp
-                ),
-            ));
+            return Err(invalid("domain", format!("the domain must be at least 2 particle spacings ({} m) wide", 2.0 * dp)));
         }
         let grid = crate::grid::Grid::covering(dmin, dmax, 2.0 * dp as f32);
         if grid.num_cells() > crate::grid::MAX_CELLS {
             return Err(invalid(
                 "domain",
-                format!(
-                    "{} grid cells at spacing {dp} m exceed the limit of {}",
-                    grid.num_cells(),
-                    crate::grid::MAX_CELLS
-                ),
+                format!("{} grid cells at spacing {dp} m exceed the limit of {}", grid.num_cells(), crate::grid::MAX_CELLS),
             ));
         }
 
@@ -328,10 +290,7 @@ impl Scene {
                 Obstacle::Sphere { center, radius } => {
                     check_finite(&format!("{key}.center"), center)?;
                     if !(radius.is_finite() && *radius > 0.0) {
-                        return Err(invalid(
-                            format!("{key}.radius"),
-                            format!("radius {radius} must be > 0"),
-                        ));
+                        return Err(invalid(format!("{key}.radius"), format!("radius {radius} must be > 0")));
                     }
                 }
             }
@@ -346,31 +305,19 @@ impl Scene {
             check_finite(&format!("{key}.velocity"), &b.velocity)?;
             for a in 0..3 {
                 if b.min[a] < d.min[a] - eps {
-                    return Err(invalid(
-                        format!("{key}.min"),
-                        format!("{:?} is outside the domain min {:?}", b.min, d.min),
-                    ));
+                    return Err(invalid(format!("{key}.min"), format!("{:?} is outside the domain min {:?}", b.min, d.min)));
                 }
                 if b.max[a] > d.max[a] + eps {
-                    return Err(invalid(
-                        format!("{key}.max"),
-                        format!("{:?} is outside the domain max {:?}", b.max, d.max),
-                    ));
+                    return Err(invalid(format!("{key}.max"), format!("{:?} is outside the domain max {:?}", b.max, d.max)));
                 }
             }
             let before = positions.len();
             fill_box(&b.min, &b.max, dp, &mut positions);
             if positions.len() == before {
-                return Err(invalid(
-                    &key,
-                    format!("the block is thinner than one particle spacing ({dp} m)"),
-                ));
+                return Err(invalid(&key, format!("the block is thinner than one particle spacing ({dp} m)")));
             }
             for (j, o) in file.obstacles.iter().enumerate() {
-                if positions[before..]
-                    .iter()
-                    .any(|p| o.sdf(*p) < 0.5 * dp as f32)
-                {
+                if positions[before..].iter().any(|p| o.sdf(*p) < 0.5 * dp as f32) {
                     return Err(invalid(&key, format!("overlaps obstacles[{j}]")));
                 }
             }
@@ -379,39 +326,26 @@ impl Scene {
 
         let mut names = std::collections::HashSet::new();
         for (i, e) in file.emitters.iter().enumerate() {
-            e.check()
-                .map_err(|m| invalid(format!("emitters[{i}]"), m))?;
+            e.check().map_err(|m| invalid(format!("emitters[{i}]"), m))?;
             if !names.insert(e.name.clone()) {
-                return Err(invalid(
-                    format!("emitters[{i}].name"),
-                    format!("duplicate name `{}`", e.name),
-                ));
+                return Err(invalid(format!("emitters[{i}].name"), format!("duplicate name `{}`", e.name)));
             }
             if !inside(v3(&e.position), dmin, dmax) {
-                return Err(invalid(
-                    format!("emitters[{i}].position"),
-                    format!("{:?} is outside the domain", e.position),
-                ));
+                return Err(invalid(format!("emitters[{i}].position"), format!("{:?} is outside the domain", e.position)));
             }
         }
         let mut snames = std::collections::HashSet::new();
         for (i, s) in file.sinks.iter().enumerate() {
             s.check().map_err(|m| invalid(format!("sinks[{i}]"), m))?;
             if !snames.insert(s.name.clone()) {
-                return Err(invalid(
-                    format!("sinks[{i}].name"),
-                    format!("duplicate name `{}`", s.name),
-                ));
+                return Err(invalid(format!("sinks[{i}].name"), format!("duplicate name `{}`", s.name)));
             }
         }
 
         let n0 = positions.len();
         let capacity = match file.capacity {
             Some(c) if c < n0 => {
-                return Err(invalid(
-                    "capacity",
-                    format!("{c} is below the initial particle count {n0}"),
-                ));
+                return Err(invalid("capacity", format!("{c} is below the initial particle count {n0}")));
             }
             Some(0) => return Err(invalid("capacity", "must be > 0")),
             Some(c) => c,
@@ -428,14 +362,7 @@ impl Scene {
             sample_obstacle(o, dp as f32, dmin, dmax, &mut boundary);
         }
 
-        Ok(Scene {
-            file,
-            params,
-            positions,
-            velocities,
-            boundary,
-            capacity,
-        })
+        Ok(Scene { file, params, positions, velocities, boundary, capacity })
     }
 
     /// The domain as vectors.
@@ -518,15 +445,8 @@ pub const WALL_LAYERS: usize = 2;
 /// Samples the six domain walls as a lattice shell `WALL_LAYERS` deep outside the box.
 fn sample_walls(min: Vec3, max: Vec3, dp: f32, out: &mut Vec<Vec3>) {
     let axis = |lo: f32, hi: f32| -> Vec<f32> {
-        let mut v: Vec<f32> = (0..WALL_LAYERS)
-            .rev()
-            .map(|k| lo - (k as f32 + 0.5) * dp)
-            .collect();
-        v.extend(
-            axis_points(lo as f64, hi as f64, dp as f64)
-                .into_iter()
-                .map(|x| x as f32),
-        );
+        let mut v: Vec<f32> = (0..WALL_LAYERS).rev().map(|k| lo - (k as f32 + 0.5) * dp).collect();
+        v.extend(axis_points(lo as f64, hi as f64, dp as f64).into_iter().map(|x| x as f32));
         v.extend((0..WALL_LAYERS).map(|k| hi + (k as f32 + 0.5) * dp));
         v
     };
@@ -572,10 +492,6 @@ mod tests {
     #[test]
     fn default_scene_is_valid() {
         let s = Scene::default_scene();
-        assert!(
-            (20_000..=30_000).contains(&s.positions.len()),
-            "{}",
-            s.positions.len()
-        );
+        assert!((20_000..=30_000).contains(&s.positions.len()), "{}", s.positions.len());
     }
 }

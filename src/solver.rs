@@ -393,17 +393,12 @@ const MAX_ROLLBACKS: u32 = 24;
 impl Simulation {
     /// Builds a simulation of a scene on the CPU backend.
     pub fn new(scene: Scene) -> Simulation {
-        Simulation::with_backend(scene, |statics, particles| {
-            Box::new(CpuSolver::new(statics, particles))
-        })
+        Simulation::with_backend(scene, |statics, particles| Box::new(CpuSolver::new(statics, particles)))
     }
 
     /// Builds a simulation of a scene on the backend `make` returns for the statics and the
     /// initial particles.
-    pub fn with_backend(
-        scene: Scene,
-        make: impl FnOnce(&Statics, Particles) -> Box<dyn Backend>,
-    ) -> Simulation {
+    pub fn with_backend(scene: Scene, make: impl FnOnce(&Statics, Particles) -> Box<dyn Backend>) -> Simulation {
         let params = scene.params.clone();
         let (dmin, dmax) = scene.domain();
         let dp = params.particle_spacing as f32;
@@ -411,29 +406,16 @@ impl Simulation {
         let (mut boundary, boundary_start) = crate::cpu::sort_boundary(&grid, &scene.boundary);
         let psi = boundary_mass(&params);
         boundary.iter_mut().for_each(|b| b.w = psi);
-        let statics = Statics {
-            grid,
-            boundary,
-            boundary_start,
-            obstacles: scene.file.obstacles.clone(),
-        };
+        let statics = Statics { grid, boundary, boundary_start, obstacles: scene.file.obstacles.clone() };
         let mut positions = scene.positions.clone();
         if params.method() == Method::Wcsph {
             hydrostatic_compress(&mut positions, &params, wcsph_c0(&scene, &params));
         }
         let mut particles = Particles::new(scene.capacity, &positions, &scene.velocities);
         hydrostatic_kappa(&mut particles, &params);
-        let v0 = particles.vel[..particles.n]
-            .iter()
-            .map(|v| v.truncate().length())
-            .fold(0.0, f32::max);
+        let v0 = particles.vel[..particles.n].iter().map(|v| v.truncate().length()).fold(0.0, f32::max);
         let backend = make(&statics, particles);
-        let emitters = scene
-            .file
-            .emitters
-            .iter()
-            .map(|e| Emitter::new(e.clone(), params.particle_spacing))
-            .collect();
+        let emitters = scene.file.emitters.iter().map(|e| Emitter::new(e.clone(), params.particle_spacing)).collect();
         let sinks = scene.file.sinks.clone();
         let mut sim = Simulation {
             c0: 0.0,
@@ -484,7 +466,7 @@ impl Simulation {
     pub fn steps(&self) -> u64 {
         self.steps
     }
-    /// The WCSPH speed of sound in use (m/s).
+/// The WCSPH speed of sound in use (m/s).
     pub fn speed_of_sound(&self) -> f64 {
         self.c0
     }
@@ -573,16 +555,12 @@ impl Simulation {
         let (dmin, dmax) = self.scene.domain();
         let p = def.pos();
         if !(p.cmpge(dmin).all() && p.cmple(dmax).all()) {
-            return Err(SolverError::Invalid(format!(
-                "emitter `{}`: position {:?} is outside the domain",
-                def.name, def.position
-            )));
+            return Err(SolverError::Invalid(format!("emitter `{}`: position {:?} is outside the domain", def.name, def.position)));
         }
         if let Some(e) = self.emitters.iter_mut().find(|e| e.def.name == def.name) {
             e.def = def;
         } else {
-            self.emitters
-                .push(Emitter::new(def, self.params.particle_spacing));
+            self.emitters.push(Emitter::new(def, self.params.particle_spacing));
         }
         Ok(())
     }
@@ -805,16 +783,11 @@ impl Simulation {
         for e in &mut self.emitters {
             candidates.extend(e.plan(self.t, dt as f64, dp));
         }
-        self.backend
-            .step(&u, &f, &solve, &self.statics, &self.sinks, &candidates)
+        self.backend.step(&u, &f, &solve, &self.statics, &self.sinks, &candidates)
     }
 
     /// Steps until simulated time reaches `t_end` (or an error).
-    pub fn run_until(
-        &mut self,
-        t_end: f64,
-        mut each: impl FnMut(&mut Simulation, &StepStats),
-    ) -> Result<(), SolverError> {
+    pub fn run_until(&mut self, t_end: f64, mut each: impl FnMut(&mut Simulation, &StepStats)) -> Result<(), SolverError> {
         while self.t < t_end - 1e-12 {
             let st = self.step()?;
             each(self, &st);
@@ -852,11 +825,7 @@ pub fn boundary_mass(p: &FluidParams) -> f32 {
 
 /// The WCSPH speed of sound: the parameter, or 10 × the scene's speed estimate.
 pub fn wcsph_c0(scene: &Scene, p: &FluidParams) -> f64 {
-    if p.wcsph_speed_of_sound > 0.0 {
-        p.wcsph_speed_of_sound
-    } else {
-        10.0 * scene.v_max_estimate(p)
-    }
+    if p.wcsph_speed_of_sound > 0.0 { p.wcsph_speed_of_sound } else { 10.0 * scene.v_max_estimate(p) }
 }
 
 /// Hydrostatic initialisation for WCSPH: compresses each fluid column along gravity so that the
@@ -902,15 +871,10 @@ pub fn hydrostatic_compress(pos: &mut [Vec3], p: &FluidParams, c0: f64) {
 /// Groups particles into columns along gravity: (index lists, depth of each particle along g).
 fn columns(pos: &[Vec3], g: Vec3, dp: f32) -> (Vec<Vec<usize>>, Vec<f64>) {
     let down = g / g.length();
-    let mut cols: std::collections::BTreeMap<(i64, i64, i64), Vec<usize>> =
-        std::collections::BTreeMap::new();
+    let mut cols: std::collections::BTreeMap<(i64, i64, i64), Vec<usize>> = std::collections::BTreeMap::new();
     for (i, x) in pos.iter().enumerate() {
         let across = *x - down * x.dot(down);
-        let key = (
-            (across.x / dp).round() as i64,
-            (across.y / dp).round() as i64,
-            (across.z / dp).round() as i64,
-        );
+        let key = ((across.x / dp).round() as i64, (across.y / dp).round() as i64, (across.z / dp).round() as i64);
         cols.entry(key).or_default().push(i);
     }
     let depths = pos.iter().map(|x| x.dot(down) as f64).collect();

@@ -9,8 +9,5 @@ use rayon::prelude::*;
 pub fn cell_id(u: &SimUniforms, pos: &[Vec4], cell: &mut [u32]) {
     let g = u.grid();
     let n = u.n as usize;
-    cell[..n]
-        .par_iter_mut()
-        .zip(&pos[..n])
-        .for_each(|(c, p)| *c = g.cell_id(p.truncate()));
+    cell[..n].par_iter_mut().zip(&pos[..n]).for_each(|(c, p)| *c = g.cell_id(p.truncate()));
 }

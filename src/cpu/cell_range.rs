@@ -12,11 +12,7 @@ pub fn lower_bound(cell: &[u32], c: u32) -> u32 {
     let (mut lo, mut hi) = (0usize, cell.len());
     while lo < hi {
         let mid = (lo + hi) / 2;
-        if cell[mid] < c {
-            lo = mid + 1
-        } else {
-            hi = mid
-        }
+        if cell[mid] < c { lo = mid + 1 } else { hi = mid }
     }
     lo as u32
 }
@@ -26,8 +22,5 @@ pub fn cell_range(u: &SimUniforms, cell: &[u32], cell_start: &mut [u32]) {
     let n = u.n as usize;
     let nc = u.n_cells as usize;
     let sorted = &cell[..n];
-    cell_start[..=nc]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(c, s)| *s = lower_bound(sorted, c as u32));
+    cell_start[..=nc].par_iter_mut().enumerate().for_each(|(c, s)| *s = lower_bound(sorted, c as u32));
 }

@@ -62,11 +62,7 @@ pub fn neighbors_capped(
     let forward = id % 2 == 0;
     let mut found = 0u32;
     for t in 0..27u32 {
-        let k = if forward {
-            (offset + t) % 27
-        } else {
-            (offset + 27 - t) % 27
-        };
+        let k = if forward { (offset + t) % 27 } else { (offset + 27 - t) % 27 };
         let cell = UVec3::new(c.x + k % 3 - 1, c.y + (k / 3) % 3 - 1, c.z + k / 9 - 1);
         let id_c = g.id(cell) as usize;
         for j in set.start[id_c] as usize..set.start[id_c + 1] as usize {
@@ -86,12 +82,7 @@ pub fn neighbors_capped(
 /// Deterministic sum of per-particle values in f64 (fixed chunking, any thread count).
 pub fn sum(values: &[f32]) -> f64 {
     use rayon::prelude::*;
-    values
-        .par_chunks(4096)
-        .map(|c| c.iter().map(|&v| v as f64).sum::<f64>())
-        .collect::<Vec<_>>()
-        .iter()
-        .sum()
+    values.par_chunks(4096).map(|c| c.iter().map(|&v| v as f64).sum::<f64>()).collect::<Vec<_>>().iter().sum()
 }
 
 /// Deterministic maximum.

@@ -13,13 +13,7 @@ use rayon::prelude::*;
 pub const ALPHA_EPS: f32 = 1e-6;
 
 /// Computes α for `i < u.n`.
-pub fn dfsph_alpha(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
-    density: &[f32],
-    alpha: &mut [f32],
-) {
+pub fn dfsph_alpha(u: &SimUniforms, fluid: Set<'_>, boundary: Set<'_>, density: &[f32], alpha: &mut [f32]) {
     let g = u.grid();
     let n = u.n as usize;
     let (m, h) = (u.mass, u.h);
@@ -36,9 +30,7 @@ pub fn dfsph_alpha(
             sum_sq += gw.length_squared();
         });
         let mut wall_grad = Vec3::ZERO;
-        neighbors(&g, h, boundary, x, |j, d, r| {
-            wall_grad += k.grad(d, r) * boundary.pos[j].w
-        });
+        neighbors(&g, h, boundary, x, |j, d, r| wall_grad += k.grad(d, r) * boundary.pos[j].w);
         let den = (fluid_grad + wall_grad * 2.0).dot(fluid_grad + wall_grad) + sum_sq;
         *a = if den > eps { density[i] / den } else { 0.0 };
     });

@@ -53,9 +53,7 @@ pub fn divergence(
             let x = fluid.pos[i].truncate();
             let vi = vel[i].truncate();
             let mut drho = 0.0f32;
-            neighbors(&g, h, fluid, x, |j, d, r| {
-                drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r))
-            });
+            neighbors(&g, h, fluid, x, |j, d, r| drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r)));
             let mut walls = 0u32;
             neighbors(&g, h, boundary, x, |j, d, r| {
                 drho += boundary.pos[j].w * vi.dot(k.grad(d, r));

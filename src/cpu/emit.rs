@@ -28,19 +28,14 @@ pub fn emit(
     let mut accepted = Vec::new();
     let mut rejected = 0u32;
     {
-        let fluid = Set {
-            pos: &p.pos[..n0],
-            start,
-        };
+        let fluid = Set { pos: &p.pos[..n0], start };
         for &(x, v) in candidates {
             let mut ok = inside_fluid_region(x, u.dmin(), u.dmax(), obstacles, 0.5 * u.dp);
             if ok {
                 neighbors(&g, u.h, fluid, x, |_, _, r| ok &= r >= clear);
             }
             if ok {
-                ok = accepted
-                    .iter()
-                    .all(|(y, _): &(Vec3, Vec3)| (x - *y).length() >= clear);
+                ok = accepted.iter().all(|(y, _): &(Vec3, Vec3)| (x - *y).length() >= clear);
             }
             if ok && n0 + accepted.len() < p.capacity {
                 accepted.push((x, v));

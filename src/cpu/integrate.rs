@@ -16,32 +16,17 @@ pub const ESCAPED: u32 = 1;
 pub const CLAMPED: u32 = 2;
 
 /// The stage for `i < u.n`.
-pub fn integrate(
-    u: &SimUniforms,
-    obstacles: &[Obstacle],
-    accel: &[Vec4],
-    vel: &mut [Vec4],
-    pos: &mut [Vec4],
-    flags: &mut [u32],
-) {
+pub fn integrate(u: &SimUniforms, obstacles: &[Obstacle], accel: &[Vec4], vel: &mut [Vec4], pos: &mut [Vec4], flags: &mut [u32]) {
     let n = u.n as usize;
     let dt = u.dt;
     let gr = u.gravity();
     let (lo, hi) = (u.dmin(), u.dmax());
-    vel[..n]
-        .par_iter_mut()
-        .zip(pos[..n].par_iter_mut())
-        .zip(flags[..n].par_iter_mut())
-        .enumerate()
-        .for_each(|(i, ((v4, x4), fl))| {
+    vel[..n].par_iter_mut().zip(pos[..n].par_iter_mut()).zip(flags[..n].par_iter_mut()).enumerate().for_each(
+        |(i, ((v4, x4), fl))| {
             let mut v = v4.truncate();
             let mut f = 0u32;
             if u.flags & FLAG_KICK != 0 {
-                let a = if u.flags & FLAG_ACCEL != 0 {
-                    gr + accel[i].truncate()
-                } else {
-                    gr
-                };
+                let a = if u.flags & FLAG_ACCEL != 0 { gr + accel[i].truncate() } else { gr };
                 v += a * dt;
             }
             if u.flags & FLAG_DRIFT != 0 {
@@ -80,17 +65,12 @@ pub fn integrate(
             }
             *v4 = v.extend(0.0);
             *fl = f;
-        });
+        },
+    );
 }
 
 /// Projects a point out of the obstacles and into the domain (used for emitted particles too).
-pub fn inside_fluid_region(
-    x: Vec3,
-    lo: Vec3,
-    hi: Vec3,
-    obstacles: &[Obstacle],
-    margin: f32,
-) -> bool {
+pub fn inside_fluid_region(x: Vec3, lo: Vec3, hi: Vec3, obstacles: &[Obstacle], margin: f32) -> bool {
     x.cmpge(lo + Vec3::splat(margin)).all()
         && x.cmple(hi - Vec3::splat(margin)).all()
         && obstacles.iter().all(|o| o.sdf(x) >= margin)

@@ -27,8 +27,7 @@ use crate::emit::SinkDef;
 use crate::params::Method;
 use crate::particles::Particles;
 use crate::solver::{
-    Backend, BackendReport, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, Features, Frame, SimUniforms,
-    SolveSettings, Statics,
+    Backend, BackendReport, Frame, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, Features, SimUniforms, SolveSettings, Statics,
 };
 use common::Set;
 use glam::{Vec3, Vec4};
@@ -129,10 +128,7 @@ impl CpuSolver {
             amag: vec![0.0; cap],
             accel: vec![Vec4::ZERO; cap],
             normal: vec![Vec4::ZERO; cap],
-            wall: Wall {
-                applied: vec![0.0; nb],
-                next: vec![0.0; nb],
-            },
+            wall: Wall { applied: vec![0.0; nb], next: vec![0.0; nb] },
             prt: vec![0.0; cap],
             flags: vec![0; cap],
             remove: vec![false; cap],
@@ -152,6 +148,7 @@ impl CpuSolver {
     pub fn particles(&self) -> &Particles {
         &self.p
     }
+
 
     /// Sorted boundary particles (w = Ψ) and their cell index.
     pub fn boundary(&self) -> (&[Vec4], &[u32]) {
@@ -201,51 +198,24 @@ impl CpuSolver {
                 Total::Pr => pr[i],
             }
         });
-        let fluid = Set {
-            pos: &self.p.pos,
-            start: &self.cell_start,
-        };
-        wall_pressure::wall_pressure(
-            u,
-            fluid,
-            bnd,
-            &self.prt,
-            &self.density,
-            gravity,
-            &mut self.wall.next,
-        );
+        let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+        wall_pressure::wall_pressure(u, fluid, bnd, &self.prt, &self.density, gravity, &mut self.wall.next);
         let w = &mut self.wall;
-        w.applied
-            .par_iter_mut()
-            .zip(w.next.par_iter_mut())
-            .for_each(|(a, nx)| {
-                let delta = *nx - *a;
-                *a = *nx;
-                *nx = delta;
-            });
-        pressure_accel::pressure_accel(
-            u,
-            fluid,
-            bnd,
-            &self.pr,
-            &self.wall.next,
-            &mut self.p.vel,
-            &mut self.amag,
-        );
+        w.applied.par_iter_mut().zip(w.next.par_iter_mut()).for_each(|(a, nx)| {
+            let delta = *nx - *a;
+            *a = *nx;
+            *nx = delta;
+        });
+        pressure_accel::pressure_accel(u, fluid, bnd, &self.pr, &self.wall.next, &mut self.p.vel, &mut self.amag);
     }
 
     /// Runs `density` (after `build_grid`).
     pub fn compute_density(&mut self, u: &SimUniforms) {
-        let fluid = Set {
-            pos: &self.p.pos,
-            start: &self.cell_start,
-        };
-        let bnd = Set {
-            pos: &self.bpos,
-            start: &self.bstart,
-        };
+        let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+        let bnd = Set { pos: &self.bpos, start: &self.bstart };
         density::density(u, fluid, bnd, &self.p.id, &mut self.density, &mut self.nbr);
     }
+
 
     /// One full step: the recipe of [`Features::stages`].
     pub fn step_impl(
@@ -265,18 +235,7 @@ impl CpuSolver {
         self.compute_density(&u);
         let bpos = std::mem::take(&mut self.bpos);
         let bstart = std::mem::take(&mut self.bstart);
-        let rep = self.solve(
-            &u,
-            f,
-            solve,
-            statics,
-            sinks,
-            candidates,
-            Set {
-                pos: &bpos,
-                start: &bstart,
-            },
-        );
+        let rep = self.solve(&u, f, solve, statics, sinks, candidates, Set { pos: &bpos, start: &bstart });
         self.bpos = bpos;
         self.bstart = bstart;
         rep
@@ -295,37 +254,24 @@ impl CpuSolver {
     ) -> BackendReport {
         let u = *u;
         let n = self.p.n;
-        let mut rep = BackendReport {
-            finite: true,
-            ..Default::default()
-        };
+        let mut rep = BackendReport { finite: true, ..Default::default() };
 
         if f.method == Method::Dfsph {
             {
-                let fluid = Set {
-                    pos: &self.p.pos,
-                    start: &self.cell_start,
-                };
+                let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
                 dfsph_alpha::dfsph_alpha(&u, fluid, bnd, &self.density, &mut self.alpha);
             }
             // divergence solve: warm start, then Jacobi iterations
             let rho = &self.density;
-            self.p.kappa_v[..n]
-                .par_iter_mut()
-                .zip(self.pr[..n].par_iter_mut())
-                .enumerate()
-                .for_each(|(i, (kv, pr))| {
-                    *kv *= DIVERGENCE_WARM_START;
-                    *pr = *kv / rho[i];
-                });
+            self.p.kappa_v[..n].par_iter_mut().zip(self.pr[..n].par_iter_mut()).enumerate().for_each(|(i, (kv, pr))| {
+                *kv *= DIVERGENCE_WARM_START;
+                *pr = *kv / rho[i];
+            });
             self.wall.begin();
             self.apply(&u, bnd, Total::KappaV, false);
             let mut it = 0;
             loop {
-                let fluid = Set {
-                    pos: &self.p.pos,
-                    start: &self.cell_start,
-                };
+                let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
                 divergence::divergence(
                     &u,
                     fluid,
@@ -334,16 +280,10 @@ impl CpuSolver {
                     &self.density,
                     &self.alpha,
                     &self.nbr,
-                    divergence::Out {
-                        kappa_v: &mut self.p.kappa_v,
-                        pr: &mut self.pr,
-                        err: &mut self.err,
-                    },
+                    divergence::Out { kappa_v: &mut self.p.kappa_v, pr: &mut self.pr, err: &mut self.err },
                 );
                 rep.div_err = mean(&self.err, n);
-                if it >= solve.min_iters && rep.div_err <= solve.divergence_tol as f64
-                    || it >= solve.max_iters
-                {
+                if it >= solve.min_iters && rep.div_err <= solve.divergence_tol as f64 || it >= solve.max_iters {
                     break;
                 }
                 self.apply(&u, bnd, Total::KappaV, false);
@@ -355,27 +295,14 @@ impl CpuSolver {
         // non-pressure accelerations
         let mut accel_flag = 0;
         if f.viscosity && f.method != Method::Seed {
-            let fluid = Set {
-                pos: &self.p.pos,
-                start: &self.cell_start,
-            };
+            let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
             viscosity::viscosity(&u, fluid, &self.p.vel, &self.density, &mut self.accel);
             accel_flag = FLAG_ACCEL;
         }
         if f.surface_tension {
-            let fluid = Set {
-                pos: &self.p.pos,
-                start: &self.cell_start,
-            };
+            let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
             surface_normal::surface_normal(&u, fluid, &self.density, &mut self.normal);
-            surface_tension::surface_tension(
-                &u,
-                fluid,
-                &self.density,
-                &self.normal,
-                &mut self.accel,
-                accel_flag != 0,
-            );
+            surface_tension::surface_tension(&u, fluid, &self.density, &self.normal, &mut self.accel, accel_flag != 0);
             accel_flag = FLAG_ACCEL;
         }
 
@@ -383,29 +310,16 @@ impl CpuSolver {
             Method::Dfsph | Method::Wcsph => {
                 let mut ku = u;
                 ku.flags = FLAG_KICK | accel_flag;
-                integrate::integrate(
-                    &ku,
-                    &statics.obstacles,
-                    &self.accel,
-                    &mut self.p.vel,
-                    &mut self.p.pos,
-                    &mut self.flags,
-                );
+                integrate::integrate(&ku, &statics.obstacles, &self.accel, &mut self.p.vel, &mut self.p.pos, &mut self.flags);
                 self.wall.begin();
                 if f.method == Method::Dfsph {
                     // density solve: full warm start from the last step's κ, then Jacobi iterations
                     let (rho, kap) = (&self.density, &self.p.kappa);
-                    self.pr[..n]
-                        .par_iter_mut()
-                        .enumerate()
-                        .for_each(|(i, pr)| *pr = kap[i] / rho[i]);
+                    self.pr[..n].par_iter_mut().enumerate().for_each(|(i, pr)| *pr = kap[i] / rho[i]);
                     self.apply(&u, bnd, Total::Kappa, true);
                     let mut it = 0;
                     loop {
-                        let fluid = Set {
-                            pos: &self.p.pos,
-                            start: &self.cell_start,
-                        };
+                        let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
                         pressure::pressure(
                             &u,
                             fluid,
@@ -413,16 +327,10 @@ impl CpuSolver {
                             &self.p.vel,
                             &self.density,
                             &self.alpha,
-                            pressure::Out {
-                                kappa: &mut self.p.kappa,
-                                pr: &mut self.pr,
-                                err: &mut self.err,
-                            },
+                            pressure::Out { kappa: &mut self.p.kappa, pr: &mut self.pr, err: &mut self.err },
                         );
                         rep.dens_err = mean(&self.err, n);
-                        if it >= solve.min_iters && rep.dens_err <= solve.density_tol as f64
-                            || it >= solve.max_iters
-                        {
+                        if it >= solve.min_iters && rep.dens_err <= solve.density_tol as f64 || it >= solve.max_iters {
                             break;
                         }
                         self.apply(&u, bnd, Total::Kappa, true);
@@ -430,10 +338,7 @@ impl CpuSolver {
                     }
                     rep.dens_iters = it;
                 } else {
-                    let fluid = Set {
-                        pos: &self.p.pos,
-                        start: &self.cell_start,
-                    };
+                    let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
                     pressure::pressure(
                         &u,
                         fluid,
@@ -441,11 +346,7 @@ impl CpuSolver {
                         &self.p.vel,
                         &self.density,
                         &self.alpha,
-                        pressure::Out {
-                            kappa: &mut self.p.kappa,
-                            pr: &mut self.pr,
-                            err: &mut self.err,
-                        },
+                        pressure::Out { kappa: &mut self.p.kappa, pr: &mut self.pr, err: &mut self.err },
                     );
                     rep.dens_err = mean(&self.err, n);
                     self.apply(&u, bnd, Total::Pr, true);
@@ -453,65 +354,25 @@ impl CpuSolver {
                 }
                 let mut du = u;
                 du.flags = FLAG_DRIFT;
-                integrate::integrate(
-                    &du,
-                    &statics.obstacles,
-                    &self.accel,
-                    &mut self.p.vel,
-                    &mut self.p.pos,
-                    &mut self.flags,
-                );
+                integrate::integrate(&du, &statics.obstacles, &self.accel, &mut self.p.vel, &mut self.p.pos, &mut self.flags);
             }
             Method::Seed => {
-                let fluid = Set {
-                    pos: &self.p.pos,
-                    start: &self.cell_start,
-                };
-                seed_forces::seed_forces(
-                    &u,
-                    fluid,
-                    bnd,
-                    &self.p.id,
-                    &self.p.vel,
-                    &self.density,
-                    &mut self.accel,
-                );
+                let fluid = Set { pos: &self.p.pos, start: &self.cell_start };
+                seed_forces::seed_forces(&u, fluid, bnd, &self.p.id, &self.p.vel, &self.density, &mut self.accel);
                 let mut su = u;
                 su.flags = FLAG_KICK | FLAG_DRIFT | FLAG_ACCEL;
-                integrate::integrate(
-                    &su,
-                    &statics.obstacles,
-                    &self.accel,
-                    &mut self.p.vel,
-                    &mut self.p.pos,
-                    &mut self.flags,
-                );
+                integrate::integrate(&su, &statics.obstacles, &self.accel, &mut self.p.vel, &mut self.p.pos, &mut self.flags);
                 let rho0 = u.rho0;
                 let d = &self.density;
-                self.err[..n]
-                    .par_iter_mut()
-                    .enumerate()
-                    .for_each(|(i, e)| *e = (d[i] - rho0).max(0.0) / rho0);
+                self.err[..n].par_iter_mut().enumerate().for_each(|(i, e)| *e = (d[i] - rho0).max(0.0) / rho0);
                 rep.dens_err = mean(&self.err, n);
             }
         }
-        rep.escapes = self.flags[..n]
-            .iter()
-            .filter(|&&f| f & integrate::ESCAPED != 0)
-            .count() as u32;
-        rep.clamps = self.flags[..n]
-            .iter()
-            .filter(|&&f| f & integrate::CLAMPED != 0)
-            .count() as u32;
+        rep.escapes = self.flags[..n].iter().filter(|&&f| f & integrate::ESCAPED != 0).count() as u32;
+        rep.clamps = self.flags[..n].iter().filter(|&&f| f & integrate::CLAMPED != 0).count() as u32;
 
         if f.emitters && !candidates.is_empty() {
-            let (a, r) = emit::emit(
-                &u,
-                &self.cell_start,
-                &statics.obstacles,
-                candidates,
-                &mut self.p,
-            );
+            let (a, r) = emit::emit(&u, &self.cell_start, &statics.obstacles, candidates, &mut self.p);
             rep.emitted = a;
             rep.emit_blocked = r;
         }
@@ -536,11 +397,7 @@ impl CpuSolver {
 }
 
 fn mean(err: &[f32], n: usize) -> f64 {
-    if n == 0 {
-        0.0
-    } else {
-        common::sum(&err[..n]) / n as f64
-    }
+    if n == 0 { 0.0 } else { common::sum(&err[..n]) / n as f64 }
 }
 
 /// Sorts boundary positions by cell (stable) and returns them with their `cell_start`.

@@ -32,15 +32,7 @@ pub struct Out<'a> {
 }
 
 /// The stage for `i < u.n`.
-pub fn pressure(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
-    vel: &[Vec4],
-    density: &[f32],
-    alpha: &[f32],
-    out: Out<'_>,
-) {
+pub fn pressure(u: &SimUniforms, fluid: Set<'_>, boundary: Set<'_>, vel: &[Vec4], density: &[f32], alpha: &[f32], out: Out<'_>) {
     let g = u.grid();
     let n = u.n as usize;
     let (m, h, dt, rho0) = (u.mass, u.h, u.dt, u.rho0);
@@ -57,23 +49,15 @@ pub fn pressure(
                 let x = fluid.pos[i].truncate();
                 let vi = vel[i].truncate();
                 let mut drho = 0.0f32;
-                neighbors(&g, h, fluid, x, |j, d, r| {
-                    drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r))
-                });
-                neighbors(&g, h, boundary, x, |j, d, r| {
-                    drho += boundary.pos[j].w * vi.dot(k.grad(d, r))
-                });
+                neighbors(&g, h, fluid, x, |j, d, r| drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r)));
+                neighbors(&g, h, boundary, x, |j, d, r| drho += boundary.pos[j].w * vi.dot(k.grad(d, r)));
                 let rho_star = rho + dt * drho;
                 let old = *kap;
                 let new = (old + JACOBI_OMEGA * (rho_star - rho0) * alpha[i] / (dt * dt)).max(0.0);
                 *kap = new;
                 *pr = (new - old) / rho;
                 // complementarity residual: compression anywhere, expansion where pressure acts
-                *err = if old > 0.0 {
-                    (rho_star - rho0).abs()
-                } else {
-                    (rho_star - rho0).max(0.0)
-                } / rho0;
+                *err = if old > 0.0 { (rho_star - rho0).abs() } else { (rho_star - rho0).max(0.0) } / rho0;
             } else {
                 let p = tait(u, rho);
                 *pr = p / (rho * rho);

@@ -9,10 +9,7 @@ use rayon::prelude::*;
 /// Gathers `src[order[k]]` into `dst[k]` for `k < u.n`.
 pub fn gather<T: Copy + Send + Sync>(u: &SimUniforms, order: &[u32], src: &[T], dst: &mut [T]) {
     let n = u.n as usize;
-    dst[..n]
-        .par_iter_mut()
-        .zip(&order[..n])
-        .for_each(|(d, &o)| *d = src[o as usize]);
+    dst[..n].par_iter_mut().zip(&order[..n]).for_each(|(d, &o)| *d = src[o as usize]);
 }
 
 /// The persistent arrays that move with the particles.

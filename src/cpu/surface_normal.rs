@@ -17,9 +17,7 @@ pub fn surface_normal(u: &SimUniforms, fluid: Set<'_>, density: &[f32], normal: 
     normal[..n].par_iter_mut().enumerate().for_each(|(i, out)| {
         let x = fluid.pos[i].truncate();
         let mut s = Vec3::ZERO;
-        neighbors(&g, h, fluid, x, |j, d, r| {
-            s += k.grad(d, r) * (m / density[j])
-        });
+        neighbors(&g, h, fluid, x, |j, d, r| s += k.grad(d, r) * (m / density[j]));
         *out = (s * h).extend(0.0);
     });
 }

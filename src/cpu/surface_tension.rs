@@ -17,22 +17,11 @@ pub fn cohesion(r: f32, h: f32) -> f32 {
     }
     let c = 32.0 / (PI * h.powi(9));
     let t = (h - r) * (h - r) * (h - r) * r * r * r;
-    if 2.0 * r > h {
-        c * t
-    } else {
-        c * (2.0 * t - h.powi(6) / 64.0)
-    }
+    if 2.0 * r > h { c * t } else { c * (2.0 * t - h.powi(6) / 64.0) }
 }
 
 /// The stage for `i < u.n`.
-pub fn surface_tension(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    density: &[f32],
-    normal: &[Vec4],
-    accel: &mut [Vec4],
-    add: bool,
-) {
+pub fn surface_tension(u: &SimUniforms, fluid: Set<'_>, density: &[f32], normal: &[Vec4], accel: &mut [Vec4], add: bool) {
     let g = u.grid();
     let n = u.n as usize;
     let (m, h) = (u.mass, u.h);
@@ -50,10 +39,6 @@ pub fn surface_tension(
             let curv = (ni - normal[j].truncate()) * -gamma;
             a += (coh + curv) * kij;
         });
-        *acc = if add {
-            *acc + a.extend(0.0)
-        } else {
-            a.extend(0.0)
-        };
+        *acc = if add { *acc + a.extend(0.0) } else { a.extend(0.0) };
     });
 }

@@ -10,13 +10,7 @@ use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
 /// The stage for `i < u.n` (overwrites `accel`).
-pub fn viscosity(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    vel: &[Vec4],
-    density: &[f32],
-    accel: &mut [Vec4],
-) {
+pub fn viscosity(u: &SimUniforms, fluid: Set<'_>, vel: &[Vec4], density: &[f32], accel: &mut [Vec4]) {
     let g = u.grid();
     let n = u.n as usize;
     let (m, h, dt) = (u.mass, u.h, u.dt);

@@ -18,15 +18,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 /// The stage for every boundary particle.
-pub fn wall_pressure(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
-    prt: &[f32],
-    density: &[f32],
-    gravity: bool,
-    bpr: &mut [f32],
-) {
+pub fn wall_pressure(u: &SimUniforms, fluid: Set<'_>, boundary: Set<'_>, prt: &[f32], density: &[f32], gravity: bool, bpr: &mut [f32]) {
     let g = u.grid();
     let h = u.h;
     let k = CubicSpline::new(h);

@@ -65,18 +65,11 @@ pub fn scene(cfg: &CaseConfig) -> Scene {
     }
     let file = SceneFile {
         name: format!("dam-break-{n}"),
-        domain: Domain {
-            min: [0.0, 0.0, 0.0],
-            max: [8.0 * A, w, 4.0 * A],
-        },
+        domain: Domain { min: [0.0, 0.0, 0.0], max: [8.0 * A, w, 4.0 * A] },
         capacity: None,
         duration: Some(t_end()),
         params,
-        fluid_blocks: vec![FluidBlock {
-            min: [0.0, 0.0, 0.0],
-            max: [A, w, 2.0 * A],
-            velocity: [0.0; 3],
-        }],
+        fluid_blocks: vec![FluidBlock { min: [0.0, 0.0, 0.0], max: [A, w, 2.0 * A], velocity: [0.0; 3] }],
         obstacles: vec![],
         emitters: vec![],
         sinks: vec![],

@@ -50,18 +50,11 @@ pub fn scene(cfg: &CaseConfig) -> Scene {
     }
     let file = SceneFile {
         name: format!("hydrostatic-{n}"),
-        domain: Domain {
-            min: [0.0, 0.0, 0.0],
-            max: [w, w, HEIGHT * 1.25],
-        },
+        domain: Domain { min: [0.0, 0.0, 0.0], max: [w, w, HEIGHT * 1.25] },
         capacity: None,
         duration: Some(DURATION),
         params,
-        fluid_blocks: vec![FluidBlock {
-            min: [0.0, 0.0, 0.0],
-            max: [w, w, HEIGHT],
-            velocity: [0.0; 3],
-        }],
+        fluid_blocks: vec![FluidBlock { min: [0.0, 0.0, 0.0], max: [w, w, HEIGHT], velocity: [0.0; 3] }],
         obstacles: vec![],
         emitters: vec![],
         sinks: vec![],
@@ -88,11 +81,7 @@ impl Slabs {
         let h = 2.0 * dp;
         let nslabs = ((HEIGHT - h) / h).floor().max(1.0) as usize;
         if self.count.len() != nslabs {
-            *self = Slabs {
-                sum_p: vec![0.0; nslabs],
-                sum_z: vec![0.0; nslabs],
-                count: vec![0; nslabs],
-            };
+            *self = Slabs { sum_p: vec![0.0; nslabs], sum_z: vec![0.0; nslabs], count: vec![0; nslabs] };
         }
         let f = sim.frame();
         for i in 0..f.n {
@@ -124,10 +113,7 @@ impl Slabs {
 }
 
 /// Runs the case for `t_end` seconds.
-pub fn run(
-    cfg: &CaseConfig,
-    t_end: f64,
-) -> Result<(HydroResult, Simulation), crate::solver::SolverError> {
+pub fn run(cfg: &CaseConfig, t_end: f64) -> Result<(HydroResult, Simulation), crate::solver::SolverError> {
     let mut sim = Simulation::new(scene(cfg));
     let mut slabs = Slabs::default();
     let from = t_end - AVERAGE_OVER.min(0.25 * t_end);

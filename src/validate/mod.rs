@@ -28,14 +28,7 @@ pub struct CaseConfig {
 impl CaseConfig {
     /// A config with the method's defaults.
     pub fn new(solver: Method, resolution: usize) -> Self {
-        CaseConfig {
-            solver,
-            resolution,
-            density_tol_pct: None,
-            c0: None,
-            seed_cap: None,
-            extra: Vec::new(),
-        }
+        CaseConfig { solver, resolution, density_tol_pct: None, c0: None, seed_cap: None, extra: Vec::new() }
     }
 
     /// The parameter overrides this config implies (beyond spacing and solver).
