@@ -53,6 +53,71 @@ fn sdf_normal(o: Obstacle, p: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(0.0, 0.0, 1.0);
 }
 
+const GUARD_PASSES: u32 = 4u;
+
+struct PushOut {
+    y: vec3<f32>,
+    n: vec3<f32>,
+    hit: bool,
+}
+
+// If x is inside obstacle o: the nearest surface point inside the domain and the outward normal
+// (integrate.rs push_out): boxes along the nearest face's axis, spheres radially.
+fn push_out(o: Obstacle, x: vec3<f32>, lo: vec3<f32>, hi: vec3<f32>) -> PushOut {
+    var r: PushOut;
+    r.y = x;
+    r.n = vec3<f32>(0.0, 0.0, 1.0);
+    r.hit = false;
+    if (o.kind == 0u) {
+        let bmin = o.a.xyz;
+        let bmax = o.b.xyz;
+        if (!(all(x > bmin) && all(x < bmax))) {
+            return r;
+        }
+        var best = 3.4e38;
+        for (var a = 0u; a < 3u; a++) {
+            for (var side = 0u; side < 2u; side++) {
+                var face = bmin[a];
+                var sgn = -1.0;
+                if (side == 1u) {
+                    face = bmax[a];
+                    sgn = 1.0;
+                }
+                if (face < lo[a] || face > hi[a]) {
+                    continue;
+                }
+                let d = abs(x[a] - face);
+                if (d < best) {
+                    best = d;
+                    var y = x;
+                    y[a] = face;
+                    var n = vec3<f32>(0.0);
+                    n[a] = sgn;
+                    r.y = y;
+                    r.n = n;
+                    r.hit = true;
+                }
+            }
+        }
+        return r;
+    }
+    let c = o.a.xyz;
+    let rad = o.a.w;
+    let d = x - c;
+    let l = length(d);
+    if (l >= rad) {
+        return r;
+    }
+    var n = vec3<f32>(0.0, 0.0, 1.0);
+    if (l > 1e-12) {
+        n = d / l;
+    }
+    r.y = c + n * rad;
+    r.n = n;
+    r.hit = true;
+    return r;
+}
+
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -87,29 +152,35 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         var x = p4.xyz + v * dt;
         let lo = vec3<f32>(u.dmin_x, u.dmin_y, u.dmin_z);
         let hi = vec3<f32>(u.dmax_x, u.dmax_y, u.dmax_z);
-        for (var ax = 0u; ax < 3u; ax++) {
-            if (x[ax] < lo[ax]) {
-                x[ax] = lo[ax];
-                v[ax] = max(v[ax], 0.0);
-                f |= ESCAPED;
-            } else if (x[ax] > hi[ax]) {
-                x[ax] = hi[ax];
-                v[ax] = min(v[ax], 0.0);
-                f |= ESCAPED;
-            }
-        }
-        for (var k = 0u; k < g.n_obstacles; k++) {
-            let o = obstacles[k];
-            let sd = sdf(o, x);
-            if (sd < 0.0) {
-                let nrm = sdf_normal(o, x);
-                x -= nrm * sd;
-                let vn = dot(v, nrm);
-                if (vn < 0.0) {
-                    v -= nrm * vn;
+        // the domain and the obstacles, alternately, until both hold (integrate.rs GUARD_PASSES)
+        for (var round = 0u; round < GUARD_PASSES; round++) {
+            var moved = false;
+            for (var ax = 0u; ax < 3u; ax++) {
+                if (x[ax] < lo[ax]) {
+                    x[ax] = lo[ax];
+                    v[ax] = max(v[ax], 0.0);
+                    moved = true;
+                } else if (x[ax] > hi[ax]) {
+                    x[ax] = hi[ax];
+                    v[ax] = min(v[ax], 0.0);
+                    moved = true;
                 }
-                f |= ESCAPED;
             }
+            for (var k = 0u; k < g.n_obstacles; k++) {
+                let po = push_out(obstacles[k], x, lo, hi);
+                if (po.hit) {
+                    x = po.y;
+                    let vn = dot(v, po.n);
+                    if (vn < 0.0) {
+                        v -= po.n * vn;
+                    }
+                    moved = true;
+                }
+            }
+            if (!moved) {
+                break;
+            }
+            f |= ESCAPED;
         }
         pos[i] = vec4<f32>(x, p4.w);
         if ((f & ESCAPED) != 0u) {

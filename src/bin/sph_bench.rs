@@ -5,13 +5,17 @@
 //! `sph_bench scale [--backend gpu|cpu] [--sizes 100000,1000000] [--solver wcsph] [--steps N]
 //! [--json]` reports ms per step per size (GPU: stage shares from pass timestamps, DFSPH
 //! iterations, GPU bytes per particle, estimated DRAM traffic over a measured copy bandwidth).
+//! `pareto` runs the run-time/error sweep, `stress` the randomized stability suite, `render` a
+//! side view of any scene at any time (`validate --png FILE` too).
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
-use sph_fluid::Method;
+use sph_fluid::bench::render::{self, ColorBy, RenderOptions};
+use sph_fluid::bench::{pareto, stress};
 use sph_fluid::gpu::BackendChoice;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
+use sph_fluid::{Method, Scene, Simulation};
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -83,6 +87,13 @@ enum Cmd {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Also write a side view (x-z) of the final state (dam break: at the last Martin & Moyce
+        /// point, with their front marked) to this PNG file.
+        #[arg(long)]
+        png: Option<String>,
+        /// Colour of the picture.
+        #[arg(long, value_enum, default_value = "speed")]
+        color: Color,
     },
     /// Time steps at several particle counts (a benchmark, not a test).
     Scale {
@@ -105,6 +116,77 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Run time against error: every method on the dam break and the hydrostatic tank.
+    Pareto {
+        /// Output folder for pareto.csv, pareto.md and pareto.png.
+        #[arg(long, default_value = "target/pareto")]
+        out: String,
+        /// The reduced sweep (resolution 10 only; a few minutes on 2 cores).
+        #[arg(long)]
+        quick: bool,
+        /// Replace the resolution lists, e.g. --resolutions 10,20,40,80.
+        #[arg(long, value_delimiter = ',')]
+        resolutions: Option<Vec<usize>>,
+        /// Print one JSON object per row.
+        #[arg(long)]
+        json: bool,
+        /// Run nothing: rebuild pareto.csv/.md/.png from the JSON rows of earlier runs (files of
+        /// `--json` output, one object per line; repeatable, e.g. to add GPU rows).
+        #[arg(long = "from-json", value_name = "FILE")]
+        from_json: Vec<String>,
+    },
+    /// The randomized stability suite.
+    Stress {
+        /// Number of cases.
+        #[arg(long, default_value_t = 50)]
+        cases: usize,
+        /// Seed of the first case (case k uses seed + k).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Backend.
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        /// Print a JSON summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// A side view (x-z) of a scene at a simulated time.
+    Render {
+        /// Scene file (YAML); the embedded default when absent.
+        #[arg(long)]
+        scene: Option<String>,
+        /// Simulated time (s).
+        #[arg(long, default_value_t = 0.0)]
+        time: f64,
+        /// Output PNG.
+        #[arg(long)]
+        png: String,
+        /// Colour field.
+        #[arg(long, value_enum, default_value = "speed")]
+        color: Color,
+        /// Picture size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1200x600")]
+        size: String,
+        /// Column width a (m) of a Martin & Moyce dam break: marks their front (automatic for the
+        /// scenes `validate` builds).
+        #[arg(long)]
+        dam_break_a: Option<f64>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum Color {
+    Speed,
+    Pressure,
+}
+
+impl Color {
+    fn by(self) -> ColorBy {
+        match self {
+            Color::Speed => ColorBy::Speed,
+            Color::Pressure => ColorBy::Pressure,
+        }
+    }
 }
 
 /// A target: (metric, limit) with `value <= limit` passing.
@@ -117,6 +199,78 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Params => print!("{}", params_markdown()),
+        Cmd::Pareto {
+            out,
+            quick,
+            resolutions,
+            json,
+            from_json,
+        } => {
+            if !from_json.is_empty() {
+                let mut rows = Vec::new();
+                for f in &from_json {
+                    for line in std::fs::read_to_string(f)?
+                        .lines()
+                        .filter(|l| l.trim_start().starts_with('{'))
+                    {
+                        rows.push(serde_json::from_str::<pareto::Row>(line)?);
+                    }
+                }
+                pareto::write_all(&rows, &out)?;
+                print!("{}", pareto::markdown(&rows));
+                println!(
+                    "wrote {out}/pareto.csv, {out}/pareto.md, {out}/pareto.png ({} rows)",
+                    rows.len()
+                );
+                return Ok(());
+            }
+            return pareto(&out, quick, resolutions.as_deref(), json);
+        }
+        Cmd::Stress {
+            cases,
+            seed,
+            backend,
+            json,
+        } => {
+            return stress(cases, seed, backend, json);
+        }
+        Cmd::Render {
+            scene,
+            time,
+            png,
+            color,
+            size,
+            dam_break_a,
+        } => {
+            let scene = match scene {
+                Some(p) => Scene::load(&p)?,
+                None => Scene::default_scene(),
+            };
+            let (w, h) = parse_size(&size)?;
+            let a = dam_break_a.or_else(|| {
+                scene
+                    .file
+                    .name
+                    .starts_with("dam-break-")
+                    .then_some(dam_break::A)
+            });
+            let mut sim = Simulation::new(scene);
+            sim.run_until(time, |_, _| {})?;
+            let opt = RenderOptions {
+                width: w,
+                height: h,
+                color: color.by(),
+                dam_break_a: a,
+                title: format!(
+                    "{} at t = {:.3} s ({} particles)",
+                    sim.scene().file.name,
+                    sim.time(),
+                    sim.len()
+                ),
+            };
+            render::render_sim(&mut sim, &png, &opt)?;
+            println!("wrote {png} ({w}x{h})");
+        }
         Cmd::Validate {
             case,
             solver,
@@ -128,6 +282,8 @@ fn main() -> Result<()> {
             set,
             duration,
             json,
+            png,
+            color,
         } => {
             let Some(method) = Method::parse(&solver) else {
                 bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
@@ -155,9 +311,11 @@ fn main() -> Result<()> {
                 Backend::Gpu => "gpu",
             };
             let t0 = Instant::now();
+            let mut final_sim = None;
             let (value, targets, pass) = match case {
                 Case::Hydrostatic => {
-                    let (r, _) = hydrostatic::run(&cfg, duration)?;
+                    let (r, sim) = hydrostatic::run(&cfg, duration)?;
+                    final_sim = Some(sim);
                     let p_lim = if method == Method::Dfsph { 2.0 } else { 3.0 };
                     let targets = vec![
                         ("pressure_error_pct", r.pressure_error_pct, p_lim),
@@ -184,6 +342,43 @@ fn main() -> Result<()> {
                 }
             };
             let wall = t0.elapsed().as_secs_f64();
+            if let Some(path) = &png {
+                let opt = RenderOptions {
+                    color: color.by(),
+                    ..RenderOptions::default()
+                };
+                match (case, final_sim) {
+                    (Case::Hydrostatic, Some(mut sim)) => {
+                        let opt = RenderOptions {
+                            title: format!(
+                                "hydrostatic ({}, H/dp = {res}) at t = {:.2} s",
+                                method.name(),
+                                sim.time()
+                            ),
+                            ..opt
+                        };
+                        render::render_sim(&mut sim, path, &opt)?;
+                    }
+                    _ => {
+                        // the dam break: rerun to the last measured front point and mark it
+                        let mut sim = Simulation::new(dam_break::scene(&cfg));
+                        sim.run_until(0.95 * (pareto::dam_t_end() - 2e-3), |_, _| {})?;
+                        let opt = RenderOptions {
+                            dam_break_a: Some(dam_break::A),
+                            title: format!(
+                                "dam break ({}, a/dp = {res}) at t = {:.3} s",
+                                method.name(),
+                                sim.time()
+                            ),
+                            ..opt
+                        };
+                        render::render_sim(&mut sim, path, &opt)?;
+                    }
+                }
+                if !json {
+                    println!("wrote {path}");
+                }
+            }
             let name = match case {
                 Case::Hydrostatic => "hydrostatic",
                 Case::DamBreak => "dam-break",
@@ -235,8 +430,15 @@ fn main() -> Result<()> {
             let Some(method) = Method::parse(&solver) else {
                 bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
             };
-            sph_fluid::bench::run(backend.choice(), &sizes, method, steps, density_tol, json)
-                .map_err(anyhow::Error::msg)?;
+            sph_fluid::bench::scale::run(
+                backend.choice(),
+                &sizes,
+                method,
+                steps,
+                density_tol,
+                json,
+            )
+            .map_err(anyhow::Error::msg)?;
         }
     }
     Ok(())
@@ -260,6 +462,113 @@ fn params_markdown() -> String {
         ));
     }
     out
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let Some((w, h)) = s.split_once('x') else {
+        bail!("--size expects WIDTHxHEIGHT, got `{s}`")
+    };
+    let (w, h): (u32, u32) = (w.parse()?, h.parse()?);
+    if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
+        bail!("--size {s}: each side must be 64..8192 px");
+    }
+    Ok((w, h))
+}
+
+fn pareto(out: &str, quick: bool, resolutions: Option<&[usize]>, json: bool) -> Result<()> {
+    let plan = pareto::plan(quick, resolutions);
+    let bar = indicatif::ProgressBar::new(plan.jobs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .progress_chars("=> "),
+    );
+    let mut rows = Vec::new();
+    for job in &plan.jobs {
+        bar.set_message(format!(
+            "{} {} {} res {}",
+            job.case.name(),
+            job.method.method(),
+            job.method.settings(),
+            job.resolution
+        ));
+        let row = pareto::run_job(job, plan.hydro_t)?;
+        if json {
+            bar.suspend(|| println!("{}", serde_json::to_string(&row).unwrap_or_default()));
+        }
+        rows.push(row);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    pareto::write_all(&rows, out)?;
+    if !json {
+        print!("{}", pareto::markdown(&rows));
+        println!("wrote {out}/pareto.csv, {out}/pareto.md, {out}/pareto.png");
+    }
+    if !cfg!(feature = "salva") {
+        eprintln!(
+            "note: salva3d is not compiled in; build with --features salva for the peer rows"
+        );
+    }
+    Ok(())
+}
+
+fn stress(cases: usize, seed: u64, backend: Backend, json: bool) -> Result<()> {
+    let choice = backend.choice();
+    let name = match backend {
+        Backend::Auto => "auto",
+        Backend::Cpu => "cpu",
+        Backend::Gpu => "gpu",
+    };
+    // a backend that cannot be built is a failure of the run, not a silent CPU fallback
+    let make = move |scene: Scene| -> Simulation {
+        Simulation::try_with_backend(scene, |s, p| sph_fluid::gpu::make_backend(choice, s, p))
+            .unwrap_or_else(|e| panic!("backend {name}: {e}"))
+    };
+    let bar = indicatif::ProgressBar::new(cases as u64);
+    if json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut results = Vec::new();
+    for k in 0..cases {
+        let s = seed + k as u64;
+        let case = stress::generate(s);
+        let r = stress::run_case_caught(&case, &make);
+        if !r.failures.is_empty() {
+            bar.suspend(|| {
+                eprintln!("FAIL seed {s}: {}", r.failures.join(" | "));
+                eprintln!("case: {}", serde_json::to_string(&case).unwrap_or_default());
+                eprintln!("reproduce: sph_bench stress --cases 1 --seed {s}");
+            });
+        }
+        results.push(r);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let sum = stress::summarize(name, &results);
+    if json {
+        println!("{}", serde_json::to_string(&sum)?);
+    } else {
+        println!(
+            "stress ({}): {} cases, {} failures, {} steps; worst: {} non-finite, {:.4} dp outside the domain, {:.4} dp inside obstacles, density {:.3}..{:.3} rho0, kinetic energy {:.3} x budget; {} escape corrections, {} rollbacks",
+            name,
+            sum.cases,
+            sum.failures,
+            sum.steps,
+            sum.worst.nonfinite,
+            sum.worst.outside_domain_dp,
+            sum.worst.inside_obstacle_dp,
+            sum.worst.density_ratio_min,
+            sum.worst.density_ratio_max,
+            sum.worst.energy_ratio,
+            sum.escapes,
+            sum.rollbacks
+        );
+    }
+    if sum.failures > 0 {
+        std::process::exit(1);
+    }
+    Ok(())
 }
 
 /// Parses `name=value` into a parameter change (numbers, booleans, [a, b, c] arrays, strings).

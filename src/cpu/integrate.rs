@@ -53,34 +53,86 @@ pub fn integrate(
                     }
                 }
                 let mut x = x4.truncate() + v * dt;
-                for a in 0..3 {
-                    if x[a] < lo[a] {
-                        x[a] = lo[a];
-                        v[a] = v[a].max(0.0);
-                        f |= ESCAPED;
-                    } else if x[a] > hi[a] {
-                        x[a] = hi[a];
-                        v[a] = v[a].min(0.0);
-                        f |= ESCAPED;
-                    }
-                }
-                for o in obstacles {
-                    let s = o.sdf(x);
-                    if s < 0.0 {
-                        let nrm = o.normal(x);
-                        x -= nrm * s;
-                        let vn = v.dot(nrm);
-                        if vn < 0.0 {
-                            v -= nrm * vn;
+                // the domain and the obstacles, alternately, until both hold (an obstacle may
+                // touch or cross a wall)
+                for _ in 0..GUARD_PASSES {
+                    let mut moved = false;
+                    for a in 0..3 {
+                        if x[a] < lo[a] {
+                            x[a] = lo[a];
+                            v[a] = v[a].max(0.0);
+                            moved = true;
+                        } else if x[a] > hi[a] {
+                            x[a] = hi[a];
+                            v[a] = v[a].min(0.0);
+                            moved = true;
                         }
-                        f |= ESCAPED;
                     }
+                    for o in obstacles {
+                        if let Some((y, nrm)) = push_out(o, x, lo, hi) {
+                            x = y;
+                            let vn = v.dot(nrm);
+                            if vn < 0.0 {
+                                v -= nrm * vn;
+                            }
+                            moved = true;
+                        }
+                    }
+                    if !moved {
+                        break;
+                    }
+                    f |= ESCAPED;
                 }
                 *x4 = x.extend(0.0);
             }
             *v4 = v.extend(0.0);
             *fl = f;
         });
+}
+
+/// Rounds of domain clamp + obstacle push-out the guard may take.
+pub const GUARD_PASSES: usize = 4;
+
+/// If `x` is inside obstacle `o`, the nearest point of its surface that lies in the domain
+/// `[lo, hi]` and the outward normal there. Boxes move along the axis of the nearest face (exact
+/// at edges, where a finite-difference normal is not), spheres radially.
+pub fn push_out(o: &Obstacle, x: Vec3, lo: Vec3, hi: Vec3) -> Option<(Vec3, Vec3)> {
+    match o {
+        Obstacle::Box { min, max } => {
+            let (bmin, bmax) = (crate::scene::v3(min), crate::scene::v3(max));
+            if !(x.cmpgt(bmin).all() && x.cmplt(bmax).all()) {
+                return None;
+            }
+            let mut best: Option<(f32, Vec3, Vec3)> = None;
+            for a in 0..3 {
+                for (face, sign) in [(bmin[a], -1.0f32), (bmax[a], 1.0)] {
+                    if face < lo[a] || face > hi[a] {
+                        continue;
+                    }
+                    let d = (x[a] - face).abs();
+                    if best.is_none_or(|b| d < b.0) {
+                        let mut y = x;
+                        y[a] = face;
+                        let mut n = Vec3::ZERO;
+                        n[a] = sign;
+                        best = Some((d, y, n));
+                    }
+                }
+            }
+            best.map(|(_, y, n)| (y, n))
+        }
+        Obstacle::Sphere { center, radius } => {
+            let c = crate::scene::v3(center);
+            let r = *radius as f32;
+            let d = x - c;
+            let l = d.length();
+            if l >= r {
+                return None;
+            }
+            let n = if l > 1e-12 { d / l } else { Vec3::Z };
+            Some((c + n * r, n))
+        }
+    }
 }
 
 /// Projects a point out of the obstacles and into the domain (used for emitted particles too).

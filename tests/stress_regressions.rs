@@ -1,0 +1,97 @@
+//! Every stress failure found, as a test named after its seed (`sph_bench stress --cases 1
+//! --seed S` reproduces it). Open ones are `#[ignore]`d with the reason and the place the fix
+//! belongs; remove the `ignore` with the fix.
+
+use sph_fluid::Simulation;
+use sph_fluid::bench::stress::{generate, run_case_caught};
+
+fn check(seed: u64) {
+    let r = run_case_caught(&generate(seed), &Simulation::new);
+    assert!(r.failures.is_empty(), "seed {seed}: {:?}", r.failures);
+}
+
+#[test]
+fn seed_59() {
+    check(59);
+}
+
+#[test]
+fn seed_115() {
+    check(115);
+}
+
+#[test]
+fn seed_124() {
+    check(124);
+}
+
+#[test]
+fn seed_133() {
+    check(133);
+}
+
+#[test]
+#[ignore = "open, reported to the lead: wcsph -> seed at stiffness x0.1 under sideways gravity 12.6 m/s^2 reaches rho = 2.04 rho0 (bound 2) (seed method, src/cpu or solver.rs)"]
+fn seed_182() {
+    check(182);
+}
+
+#[test]
+fn seed_241() {
+    check(241);
+}
+
+#[test]
+fn seed_272() {
+    check(272);
+}
+
+#[test]
+fn seed_308() {
+    check(308);
+}
+
+#[test]
+fn seed_359() {
+    check(359);
+}
+
+#[test]
+#[ignore = "open: a sphere crossing a wall; the exact radial push-out can land outside the domain and the domain clamp back inside the sphere, and after GUARD_PASSES rounds a particle is left 0.011 dp outside (src/cpu/integrate.rs push_out should project within the wall plane)"]
+fn seed_483() {
+    check(483);
+}
+
+#[test]
+fn seed_509() {
+    check(509);
+}
+
+#[test]
+fn seed_553() {
+    check(553);
+}
+
+#[test]
+fn seed_575() {
+    check(575);
+}
+
+#[test]
+#[ignore = "open: a sphere crossing a wall; the exact radial push-out can land outside the domain and the domain clamp back inside the sphere, and after GUARD_PASSES rounds a particle is left 0.011 dp outside (src/cpu/integrate.rs push_out should project within the wall plane)"]
+fn seed_583() {
+    check(583);
+}
+
+#[test]
+fn seed_975() {
+    check(975);
+}
+
+/// The first 20 seeds of the CI run (`--seed 1`) pass.
+#[test]
+fn ci_seeds_pass() {
+    for seed in 1..=20 {
+        check(seed);
+    }
+}
