@@ -65,8 +65,13 @@ run_checks() {
 }
 
 run_tests() {
-  step "cargo test --release (unit, integration, interop against rclpy)"
+  step "cargo test --release (unit, integration, GPU parity on lavapipe, interop against rclpy)"
   cargo test --release
+  step "benchmarks with the salva3d peer: pareto --quick (every method row), stress, render"
+  cargo test --release --features salva --test bench
+  step "stress: 50 random cases per backend"
+  cargo run --release --bin sph_bench -- stress --cases 50 --seed 1 --backend cpu
+  cargo run --release --bin sph_bench -- stress --cases 50 --seed 1 --backend gpu
 }
 
 # the GPU tests run on lavapipe: WGPU_BACKEND=vulkan, SPH_REQUIRE_GPU=1 (a missing adapter fails)

@@ -1,6 +1,6 @@
 //! Benchmarks, stress runs and pictures for `sph_bench` (issue 5): the run-time/error sweep
 //! ([`pareto`]), the randomized stability suite ([`stress`]), side-view renders ([`render`]) and,
-//! behind the `salva` cargo feature, the salva3d peer ([`salva`]).
+//! behind the `salva` cargo feature, the salva3d peer (module `salva`).
 //!
 //! Reads: scenes, the validation cases. Writes: CSV, markdown, PNG files and JSON lines.
 
