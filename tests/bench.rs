@@ -136,7 +136,7 @@ fn render_writes_png_of_the_requested_size() {
     std::fs::write(
         &scene,
         "name: tank\ndomain: {min: [0, 0, 0], max: [0.4, 0.1, 0.3]}\nparams: {particle_spacing: 0.02}\n\
-         fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.2]}]\nobstacles: [!sphere {center: [0.3, 0.05, 0.05], radius: 0.04}]\n",
+         fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.2]}]\nobstacles: [{type: sphere, center: [0.3, 0.05, 0.05], radius: 0.04}]\n",
     )
     .expect("scene");
     let png = format!("{dir}/tank.png");
