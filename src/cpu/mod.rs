@@ -252,45 +252,51 @@ impl CpuSolver {
         self.apply(u, bnd, total, gravity);
         let mut it = 0;
         loop {
-            let fluid = Set {
-                pos: &self.p.pos,
-                start: &self.cell_start,
-            };
-            match which {
-                Solve::Divergence => divergence::divergence(
-                    u,
-                    fluid,
-                    bnd,
-                    &self.p.vel,
-                    &self.density,
-                    &self.alpha,
-                    &self.nbr,
-                    divergence::Out {
-                        kappa_v: &mut self.p.kappa_v,
-                        pr: &mut self.pr,
-                        err: &mut self.err,
-                    },
-                ),
-                Solve::Density => pressure::pressure(
-                    u,
-                    fluid,
-                    bnd,
-                    &self.p.vel,
-                    &self.density,
-                    &self.alpha,
-                    pressure::Out {
-                        kappa: &mut self.p.kappa,
-                        pr: &mut self.pr,
-                        err: &mut self.err,
-                    },
-                ),
-            }
+            self.predict(u, bnd, which);
             let err = mean(&self.err, n);
             if it >= solve.min_iters && err <= tol as f64 || it >= solve.max_iters {
                 return (it, err);
             }
             self.apply(u, bnd, total, gravity);
             it += 1;
+        }
+    }
+
+    /// The predict stage of a solve: `divergence`, or `pressure` (the density solve's iteration
+    /// for dfsph, the Tait equation for wcsph).
+    fn predict(&mut self, u: &SimUniforms, bnd: Set<'_>, which: Solve) {
+        let fluid = Set {
+            pos: &self.p.pos,
+            start: &self.cell_start,
+        };
+        match which {
+            Solve::Divergence => divergence::divergence(
+                u,
+                fluid,
+                bnd,
+                &self.p.vel,
+                &self.density,
+                &self.alpha,
+                &self.nbr,
+                divergence::Out {
+                    kappa_v: &mut self.p.kappa_v,
+                    pr: &mut self.pr,
+                    err: &mut self.err,
+                },
+            ),
+            Solve::Density => pressure::pressure(
+                u,
+                fluid,
+                bnd,
+                &self.p.vel,
+                &self.density,
+                &self.alpha,
+                pressure::Out {
+                    kappa: &mut self.p.kappa,
+                    pr: &mut self.pr,
+                    err: &mut self.err,
+                },
+            ),
         }
     }
 
@@ -420,23 +426,7 @@ impl CpuSolver {
                     rep.dens_iters = it;
                     rep.dens_err = err;
                 } else {
-                    let fluid = Set {
-                        pos: &self.p.pos,
-                        start: &self.cell_start,
-                    };
-                    pressure::pressure(
-                        &u,
-                        fluid,
-                        bnd,
-                        &self.p.vel,
-                        &self.density,
-                        &self.alpha,
-                        pressure::Out {
-                            kappa: &mut self.p.kappa,
-                            pr: &mut self.pr,
-                            err: &mut self.err,
-                        },
-                    );
+                    self.predict(&u, bnd, Solve::Density);
                     rep.dens_err = mean(&self.err, n);
                     self.apply(&u, bnd, Total::Pr, true);
                     rep.a_max = common::max(&self.amag[..n]);
