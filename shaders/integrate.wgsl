@@ -115,6 +115,72 @@ fn push_out(o: Obstacle, x: vec3<f32>, lo: vec3<f32>, hi: vec3<f32>) -> PushOut 
     r.y = c + n * rad;
     r.n = n;
     r.hit = true;
+    if (any(r.y < lo) || any(r.y > hi)) {
+        let w = sphere_within_walls(c, rad, x, r.y, lo, hi);
+        if (w.hit) {
+            r.y = w.y;
+            r.n = w.n;
+        }
+    }
+    return r;
+}
+
+// A sphere crossing a wall, its radial point y outside the domain: the nearest surface point
+// inside the domain, on the circle where the sphere cuts the crossed wall planes
+// (integrate.rs sphere_within_walls); hit = false when the domain corner is inside the sphere.
+fn sphere_within_walls(c: vec3<f32>, rad: f32, x: vec3<f32>, y: vec3<f32>, lo: vec3<f32>, hi: vec3<f32>) -> PushOut {
+    var r: PushOut;
+    r.y = y;
+    r.n = vec3<f32>(0.0, 0.0, 1.0);
+    r.hit = false;
+    var fixed = vec3<bool>(false, false, false);
+    var wall = vec3<f32>(0.0);
+    var p = y;
+    for (var round = 0u; round < 4u; round++) {
+        for (var a = 0u; a < 3u; a++) {
+            if (p[a] < lo[a]) {
+                fixed[a] = true;
+                wall[a] = lo[a];
+            } else if (p[a] > hi[a]) {
+                fixed[a] = true;
+                wall[a] = hi[a];
+            }
+        }
+        if (round > 0u && all(p >= lo) && all(p <= hi)) {
+            r.y = p;
+            r.n = (p - c) / rad;
+            r.hit = true;
+            return r;
+        }
+        if (round == 3u) {
+            break;
+        }
+        var cc = c;
+        var q = x;
+        var r2 = rad * rad;
+        var first_free = 3u;
+        for (var a = 0u; a < 3u; a++) {
+            if (fixed[a]) {
+                r2 -= (wall[a] - c[a]) * (wall[a] - c[a]);
+                cc[a] = wall[a];
+                q[a] = wall[a];
+            } else if (first_free == 3u) {
+                first_free = a;
+            }
+        }
+        if (r2 <= 0.0 || first_free == 3u) {
+            return r;
+        }
+        var dir = q - cc;
+        let dl = length(dir);
+        if (dl > 1e-12) {
+            dir = dir / dl;
+        } else {
+            dir = vec3<f32>(0.0);
+            dir[first_free] = 1.0;
+        }
+        p = cc + dir * sqrt(r2);
+    }
     return r;
 }
 

@@ -130,9 +130,68 @@ pub fn push_out(o: &Obstacle, x: Vec3, lo: Vec3, hi: Vec3) -> Option<(Vec3, Vec3
                 return None;
             }
             let n = if l > 1e-12 { d / l } else { Vec3::Z };
-            Some((c + n * r, n))
+            let y = c + n * r;
+            if y.cmpge(lo).all() && y.cmple(hi).all() {
+                return Some((y, n));
+            }
+            Some(sphere_within_walls(c, r, x, y, lo, hi).unwrap_or((y, n)))
         }
     }
+}
+
+/// A sphere (centre `c`, radius `r`) that crosses a wall: the radial surface point `y` of `x`
+/// lies outside the domain. Returns the nearest surface point inside the domain: on the circle
+/// where the sphere cuts the crossed wall planes (both planes at an edge), with the sphere's
+/// outward normal there; `None` when the domain corner itself is inside the sphere.
+fn sphere_within_walls(
+    c: Vec3,
+    r: f32,
+    x: Vec3,
+    y: Vec3,
+    lo: Vec3,
+    hi: Vec3,
+) -> Option<(Vec3, Vec3)> {
+    let mut wall: [Option<f32>; 3] = [None; 3];
+    let mark = |wall: &mut [Option<f32>; 3], p: Vec3| {
+        for a in 0..3 {
+            if p[a] < lo[a] {
+                wall[a] = Some(lo[a]);
+            } else if p[a] > hi[a] {
+                wall[a] = Some(hi[a]);
+            }
+        }
+    };
+    mark(&mut wall, y);
+    for _ in 0..3 {
+        // the sphere's section by the fixed planes: centre `cc`, radius √r2, in the free axes
+        let (mut cc, mut q, mut r2) = (c, x, r * r);
+        for a in 0..3 {
+            if let Some(w) = wall[a] {
+                r2 -= (w - c[a]) * (w - c[a]);
+                cc[a] = w;
+                q[a] = w;
+            }
+        }
+        let free: Vec<usize> = (0..3).filter(|&a| wall[a].is_none()).collect();
+        if r2 <= 0.0 || free.is_empty() {
+            return None;
+        }
+        let mut dir = q - cc;
+        let dl = dir.length();
+        if dl > 1e-12 {
+            dir /= dl;
+        } else {
+            dir = Vec3::ZERO;
+            dir[free[0]] = 1.0;
+        }
+        let p = cc + dir * r2.sqrt();
+        if p.cmpge(lo).all() && p.cmple(hi).all() {
+            let nrm = (p - c) / r;
+            return Some((p, nrm));
+        }
+        mark(&mut wall, p);
+    }
+    None
 }
 
 /// Projects a point out of the obstacles and into the domain (used for emitted particles too).
