@@ -447,6 +447,12 @@ impl Scene {
     /// An estimate of the largest speed the scene will see: free fall over the fluid height,
     /// initial block velocities and nozzle speeds (used to derive c0 and the seed stiffness).
     pub fn v_max_estimate(&self, params: &FluidParams) -> f64 {
+        self.v_max_estimate_with(params, &self.file.emitters)
+    }
+
+    /// [`Scene::v_max_estimate`] with the emitters that exist now (those added, changed or
+    /// removed at run time instead of the file's).
+    pub fn v_max_estimate_with(&self, params: &FluidParams, emitters: &[EmitterDef]) -> f64 {
         let g = params.gravity_vec();
         let gl = g.length() as f64;
         let (dmin, dmax) = self.domain();
@@ -463,7 +469,7 @@ impl Scene {
             for p in &self.positions {
                 top = top.min(p.dot(down));
             }
-            for e in &self.file.emitters {
+            for e in emitters {
                 top = top.min(e.pos().dot(down));
             }
             if top < f32::MAX {
@@ -473,7 +479,7 @@ impl Scene {
         for b in &self.file.fluid_blocks {
             v = v.max(v3(&b.velocity).length() as f64);
         }
-        for e in &self.file.emitters {
+        for e in emitters {
             v = v.max(e.speed);
         }
         v.max(0.1)

@@ -365,6 +365,10 @@ pub trait Backend: Send {
     /// The statics changed (the boundary mass after a switch to or from the seed's kernel);
     /// backends that keep a copy re-upload it. The CPU backend reads them every step.
     fn update_statics(&mut self, _statics: &Statics) {}
+    /// Compute dispatches the last step recorded (GPU); `None` where there are none (CPU).
+    fn dispatch_count(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// Everything fixed for the lifetime of a scene that the backends need.
@@ -398,6 +402,10 @@ pub struct Simulation {
     last_a_max: f32,
     c0: f64,
     seed_k: f64,
+    /// The features of the last step (emitters: candidates were due).
+    last_features: Option<Features>,
+    /// DFSPH iterations (divergence, density) of the last step.
+    last_iters: (u32, u32),
     /// Lifetime totals.
     pub totals: StepStats,
 }
@@ -457,7 +465,11 @@ impl Simulation {
         };
         let mut positions = scene.positions.clone();
         if params.method() == Method::Wcsph {
-            hydrostatic_compress(&mut positions, &params, wcsph_c0(&scene, &params));
+            hydrostatic_compress(
+                &mut positions,
+                &params,
+                wcsph_c0(scene.v_max_estimate(&params), &params),
+            );
         }
         let mut particles = Particles::new(scene.capacity, &positions, &scene.velocities);
         hydrostatic_kappa(&mut particles, &params);
@@ -476,6 +488,8 @@ impl Simulation {
         let mut sim = Simulation {
             c0: 0.0,
             seed_k: 0.0,
+            last_features: None,
+            last_iters: (0, 0),
             scene,
             params,
             statics,
@@ -498,12 +512,20 @@ impl Simulation {
     }
 
     fn derive_constants(&mut self) {
-        self.c0 = wcsph_c0(&self.scene, &self.params);
+        let v = self.v_max_estimate();
+        self.c0 = wcsph_c0(v, &self.params);
         self.seed_k = if self.params.seed_stiffness > 0.0 {
             self.params.seed_stiffness
         } else {
-            (10.0 * self.scene.v_max_estimate(&self.params)).powi(2)
+            (10.0 * v).powi(2)
         };
+    }
+
+    /// The largest speed expected now ([`Scene::v_max_estimate_with`] over the current
+    /// parameters and emitters): c0 = 10 × this and the seed's k = (10 × this)² when derived.
+    pub fn v_max_estimate(&self) -> f64 {
+        let defs: Vec<EmitterDef> = self.emitters.iter().map(|e| e.def.clone()).collect();
+        self.scene.v_max_estimate_with(&self.params, &defs)
     }
 
     /// The scene.
@@ -593,7 +615,7 @@ impl Simulation {
             viscosity: self.effective_viscosity() > 0.0 || self.params.xsph > 0.0,
             surface_tension: self.params.surface_tension > 0.0,
             emitters: !self.emitters.is_empty(),
-            sinks: !self.sinks.is_empty(),
+            sinks: self.sinks.iter().any(|s| s.enabled),
             obstacles: !self.statics.obstacles.is_empty(),
         }
     }
@@ -634,6 +656,8 @@ impl Simulation {
             self.emitters
                 .push(Emitter::new(def, self.params.particle_spacing));
         }
+        // a faster or higher nozzle raises the derived c0 and seed stiffness
+        self.derive_constants();
         Ok(())
     }
 
@@ -641,6 +665,7 @@ impl Simulation {
     pub fn remove_emitter(&mut self, name: &str) -> bool {
         let before = self.emitters.len();
         self.emitters.retain(|e| e.def.name != name);
+        self.derive_constants();
         before != self.emitters.len()
     }
 
@@ -729,7 +754,7 @@ impl Simulation {
     /// A speed no healthy run reaches: 100 × the scene's speed estimate (10 × the derived speed of
     /// sound). A step that produces it is treated like a NaN: rolled back with a smaller dt.
     pub fn blowup_speed(&self) -> f64 {
-        (100.0 * self.scene.v_max_estimate(&self.params)).max(10.0)
+        (100.0 * self.v_max_estimate()).max(10.0)
     }
 
     /// The time step the adaptive rule picks now (before the rollback factor).
@@ -792,6 +817,7 @@ impl Simulation {
                 }
                 self.last_v_max = rep.v_max;
                 self.last_a_max = rep.a_max;
+                self.last_iters = (rep.div_iters, rep.dens_iters);
                 let st = StepStats {
                     t: self.t,
                     dt,
@@ -852,7 +878,7 @@ impl Simulation {
 
     fn try_step(&mut self, dt: f32) -> BackendReport {
         let u = self.uniforms(dt);
-        let f = self.features();
+        let mut f = self.features();
         let p = &self.params;
         let solve = SolveSettings {
             density_tol: (p.dfsph_max_density_error / 100.0) as f32,
@@ -865,8 +891,25 @@ impl Simulation {
         for e in &mut self.emitters {
             candidates.extend(e.plan(self.t, dt as f64, dp));
         }
+        // a paused, stopped or not yet started emitter costs nothing
+        f.emitters = !candidates.is_empty();
+        self.last_features = Some(f);
         self.backend
             .step(&u, &f, &solve, &self.statics, &self.sinks, &candidates)
+    }
+
+    /// The stages the last step ran ([`Features::stages`] with its iteration counts; empty before
+    /// the first step).
+    pub fn last_stages(&self) -> Vec<&'static str> {
+        match self.last_features {
+            Some(f) => f.stages(self.last_iters.0 as usize, self.last_iters.1 as usize),
+            None => Vec::new(),
+        }
+    }
+
+    /// Compute dispatches of the last step on the GPU backend (`None` on the CPU).
+    pub fn last_dispatch_count(&self) -> Option<usize> {
+        self.backend.dispatch_count()
     }
 
     /// Steps until simulated time reaches `t_end` (or an error).
@@ -910,12 +953,12 @@ pub fn boundary_mass(p: &FluidParams) -> f32 {
     (p.rest_density * (dp as f64).powi(3) / lat) as f32
 }
 
-/// The WCSPH speed of sound: the parameter, or 10 × the scene's speed estimate.
-pub fn wcsph_c0(scene: &Scene, p: &FluidParams) -> f64 {
+/// The WCSPH speed of sound: the parameter, or 10 × the speed estimate (`Simulation::v_max_estimate`).
+pub fn wcsph_c0(v_max_estimate: f64, p: &FluidParams) -> f64 {
     if p.wcsph_speed_of_sound > 0.0 {
         p.wcsph_speed_of_sound
     } else {
-        10.0 * scene.v_max_estimate(p)
+        10.0 * v_max_estimate
     }
 }
 

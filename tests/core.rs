@@ -270,6 +270,31 @@ fn nozzle(speed: f64) -> EmitterDef {
     }
 }
 
+/// Stress seed 182: a nozzle added at run time, faster than anything in the scene file, must
+/// raise the derived speed of sound (and the seed's stiffness), or WCSPH runs at a Mach number
+/// near 1 and compresses the jet to twice ρ0.
+#[test]
+fn runtime_emitter_raises_the_derived_speed_of_sound() {
+    let scene = Scene::from_yaml(
+        "domain: {min: [0, 0, 0], max: [0.6, 0.2, 0.3]}\ncapacity: 4000\nparams: {particle_spacing: 0.02, solver: wcsph}\nfluid_blocks: [{min: [0, 0, 0], max: [0.2, 0.2, 0.1]}]\n",
+    )
+    .expect("scene");
+    let mut sim = Simulation::new(scene);
+    let before = sim.speed_of_sound();
+    assert!(
+        (before - 10.0 * sim.scene().v_max_estimate(sim.params())).abs() < 1e-9,
+        "without emitters c0 is 10 × the scene's estimate"
+    );
+    sim.set_emitter(nozzle(5.0)).expect("emitter");
+    assert!(
+        (sim.speed_of_sound() - 50.0).abs() < 1e-6,
+        "a 5 m/s nozzle gives c0 = 50 m/s, got {} (before: {before})",
+        sim.speed_of_sound()
+    );
+    assert!(sim.remove_emitter("n"));
+    assert!((sim.speed_of_sound() - before).abs() < 1e-9);
+}
+
 #[test]
 fn emitter_pauses_at_speed_zero_and_resumes() {
     let scene = Scene::from_yaml(

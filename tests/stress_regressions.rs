@@ -31,7 +31,6 @@ fn seed_133() {
 }
 
 #[test]
-#[ignore = "open, reported to the lead: wcsph -> seed at stiffness x0.1 under sideways gravity 12.6 m/s^2 reaches rho = 2.04 rho0 (bound 2) (seed method, src/cpu or solver.rs)"]
 fn seed_182() {
     check(182);
 }
@@ -57,7 +56,6 @@ fn seed_359() {
 }
 
 #[test]
-#[ignore = "open: a sphere crossing a wall; the exact radial push-out can land outside the domain and the domain clamp back inside the sphere, and after GUARD_PASSES rounds a particle is left 0.011 dp outside (src/cpu/integrate.rs push_out should project within the wall plane)"]
 fn seed_483() {
     check(483);
 }
@@ -78,7 +76,6 @@ fn seed_575() {
 }
 
 #[test]
-#[ignore = "open: a sphere crossing a wall; the exact radial push-out can land outside the domain and the domain clamp back inside the sphere, and after GUARD_PASSES rounds a particle is left 0.011 dp outside (src/cpu/integrate.rs push_out should project within the wall plane)"]
 fn seed_583() {
     check(583);
 }

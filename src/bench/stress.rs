@@ -457,7 +457,7 @@ fn resolve(sim: &Simulation, changes: &[(String, ParamValue)]) -> Vec<(String, P
             "__stiffness_x0.1" => {
                 // ×0.1 of the scene's derived stiffness (not compounding over repeated jumps):
                 // WCSPH B ∝ c0², so c0 × √0.1; the seed's k × 0.1
-                let v = sim.scene().v_max_estimate(p);
+                let v = sim.v_max_estimate();
                 let c0 = (10.0 * v * 0.1f64.sqrt()).clamp(0.0, 2000.0);
                 out.push(("wcsph_speed_of_sound".into(), ParamValue::Double(c0)));
                 out.push((

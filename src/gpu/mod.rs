@@ -1074,6 +1074,9 @@ impl Backend for GpuSolver {
     fn name(&self) -> &'static str {
         "gpu"
     }
+    fn dispatch_count(&self) -> Option<usize> {
+        Some(self.trace.len())
+    }
     fn step(
         &mut self,
         u: &SimUniforms,
