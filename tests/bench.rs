@@ -151,3 +151,95 @@ fn render_writes_png_of_the_requested_size() {
     assert_eq!(sph_fluid::bench::render::png_size(&png), Some((640, 360)));
     assert!(std::fs::metadata(&png).expect("png").len() > 2_000);
 }
+
+/// `scale --skip`: a feature costs its own stages and nothing else; switched off at run time it
+/// leaves exactly the stages of the same scene without it (the timings are the benchmark's, not
+/// asserted here).
+#[test]
+fn scale_skip_switched_off_features_run_no_stages() {
+    let o = bench()
+        .args([
+            "scale",
+            "--backend",
+            "cpu",
+            "--skip",
+            "--sizes",
+            "2000",
+            "--solver",
+            "wcsph",
+            "--steps",
+            "60",
+            "--rounds",
+            "1",
+            "--json",
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON row"))
+        .collect();
+    let stages = |v: &str| -> i64 {
+        rows.iter()
+            .find(|r| r["variant"] == v)
+            .unwrap_or_else(|| panic!("no {v} row"))["stages"]
+            .as_i64()
+            .expect("stages")
+    };
+    let base = stages("minimal");
+    assert_eq!(stages("+viscosity"), base + 1);
+    assert_eq!(stages("+surface_tension"), base + 2);
+    assert_eq!(
+        stages("+emitter"),
+        base + 1,
+        "a nozzle layer falls due within 60 steps (one per ~42 at this dt)"
+    );
+    assert_eq!(stages("+sink"), base + 1);
+    assert_eq!(
+        stages("+obstacle"),
+        base,
+        "an obstacle is geometry, not a stage"
+    );
+    assert_eq!(stages("all"), base + 5);
+    assert_eq!(stages("all, switched off"), base);
+    for r in &rows {
+        assert!(r["ms_per_step"].as_f64().expect("ms") > 0.0, "{r}");
+    }
+}
+
+/// `scale --salva` times salva3d on the same scene and reports the ratio.
+#[cfg(feature = "salva")]
+#[test]
+fn scale_cpu_reports_the_salva3d_ratio() {
+    let o = bench()
+        .args([
+            "scale",
+            "--backend",
+            "cpu",
+            "--sizes",
+            "2000",
+            "--solver",
+            "dfsph",
+            "--steps",
+            "2",
+            "--salva",
+            "2",
+            "--json",
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_str(
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .next()
+            .expect("a row"),
+    )
+    .expect("JSON");
+    let ours = r["ms_per_step"].as_f64().expect("ours");
+    let theirs = r["salva_ms_per_step"].as_f64().expect("salva3d");
+    let q = r["salva_ratio"].as_f64().expect("ratio");
+    assert!(ours > 0.0 && theirs > 0.0);
+    assert!((q - theirs / ours).abs() < 1e-9 * q.max(1.0), "{r}");
+}

@@ -9,6 +9,7 @@ pub mod render;
 #[cfg(feature = "salva")]
 pub mod salva;
 pub mod scale;
+pub mod skip;
 pub mod stress;
 
 use glam::Vec3;

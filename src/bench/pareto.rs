@@ -10,6 +10,7 @@
 //! Reads: the validation cases. Writes: the three files.
 
 use super::{BenchError, plot_err};
+use crate::gpu::BackendChoice;
 use crate::params::{Method, ParamValue};
 use crate::scene::Scene;
 use crate::solver::Simulation;
@@ -114,10 +115,11 @@ pub struct Plan {
     pub hydro_t: f64,
 }
 
-/// The default sweep (fits 30 minutes on the 2-core box): every method at resolutions 10 and 20
-/// for both cases, and the dam break at 40 for DFSPH 0.1 %, seed (no cap) and salva3d.
-/// `quick`: every method at resolution 10, hydrostatic for 0.5 s. `resolutions`, when given,
-/// replaces the resolution lists (every method, both cases).
+/// The default sweep (fits 30 minutes on the 2-core box): every method at resolution 10 for
+/// both cases and at 20 for the dam break, except salva3d at 20 (it alone took over 20 minutes
+/// there). `quick`: every method at resolution 10, hydrostatic for 0.5 s. `resolutions`, when
+/// given, replaces the resolution lists (every method, both cases; `--methods` and `--cases`
+/// narrow it).
 pub fn plan(quick: bool, resolutions: Option<&[usize]>) -> Plan {
     let ms = methods();
     let mut jobs = Vec::new();
@@ -145,19 +147,14 @@ pub fn plan(quick: bool, resolutions: Option<&[usize]>) -> Plan {
         push_all(&mut jobs, Case::Hydrostatic, 10);
         return Plan { jobs, hydro_t: 0.5 };
     }
-    for r in [10, 20] {
-        push_all(&mut jobs, Case::DamBreak, r);
-        push_all(&mut jobs, Case::Hydrostatic, r);
-    }
+    push_all(&mut jobs, Case::DamBreak, 10);
+    push_all(&mut jobs, Case::Hydrostatic, 10);
     for m in &ms {
-        if matches!(m, MethodSpec::Dfsph(t) if *t == 0.1)
-            || *m == MethodSpec::Seed(0)
-            || matches!(m, MethodSpec::Salva(_))
-        {
+        if !matches!(m, MethodSpec::Salva(_)) {
             jobs.push(Job {
                 method: m.clone(),
                 case: Case::DamBreak,
-                resolution: 40,
+                resolution: 20,
             });
         }
     }
@@ -171,7 +168,7 @@ pub struct Row {
     pub method: String,
     /// The method's settings.
     pub settings: String,
-    /// cpu.
+    /// cpu or gpu: the backend that ran (salva3d: cpu).
     pub backend: String,
     /// dam-break or hydrostatic.
     pub case: String,
@@ -278,9 +275,10 @@ fn case_scene(case: Case, cfg: &CaseConfig) -> Scene {
 }
 
 /// Runs one job.
-pub fn run_job(job: &Job, hydro_t: f64) -> Result<Row, BenchError> {
+pub fn run_job(job: &Job, hydro_t: f64, backend: BackendChoice) -> Result<Row, BenchError> {
     let mut row = Row::new(job);
-    let cfg = our_config(job);
+    let mut cfg = our_config(job);
+    cfg.backend = backend;
     if let MethodSpec::Wcsph(f) = job.method {
         row.settings = format!("c0={f}*v_max={:.2}m/s", cfg.c0.unwrap_or(0.0));
     }
@@ -289,7 +287,7 @@ pub fn run_job(job: &Job, hydro_t: f64) -> Result<Row, BenchError> {
     }
     match job.case {
         Case::DamBreak => {
-            let mut sim = Simulation::new(dam_break::scene(&cfg));
+            let mut sim = cfg.simulation(dam_break::scene(&cfg))?;
             row.particles = sim.len();
             let k = (2.0 * 9.81 / dam_break::A).sqrt();
             let mut fronts = vec![(0.0, 1.0)];
@@ -312,6 +310,7 @@ pub fn run_job(job: &Job, hydro_t: f64) -> Result<Row, BenchError> {
 }
 
 fn fill_times(row: &mut Row, sim: &Simulation) {
+    row.backend = sim.backend_name().into();
     row.steps = sim.steps();
     row.wall_s = sim.totals.wall_ms / 1e3;
     row.sim_s = sim.time();
@@ -462,7 +461,7 @@ pub fn csv(rows: &[Row]) -> String {
 pub fn markdown(rows: &[Row]) -> String {
     let fronts = front_sets(rows);
     let mut s = String::from(
-        "| case | method | settings | res | particles | steps | wall s | wall s / sim s | front err % | p err % | rho err % | escaped |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| case | method | settings | backend | res | particles | steps | wall s | wall s / sim s | front err % | p err % | rho err % | escaped |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (i, r) in rows.iter().enumerate() {
         let mark = |m: &str, x: Option<f64>| match x {
@@ -474,10 +473,11 @@ pub fn markdown(rows: &[Row]) -> String {
         };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {:.2} | {:.1} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.1} | {} | {} | {} | {} |",
             r.case,
             r.method,
             r.settings,
+            r.backend,
             r.resolution,
             r.particles,
             r.steps,
@@ -564,7 +564,7 @@ pub fn plot(rows: &[Row], path: &str) -> Result<(), BenchError> {
     let labels: Vec<String> = {
         let mut l: Vec<String> = Vec::new();
         for r in rows {
-            let k = format!("{} {}", r.method, short_settings(&r.settings));
+            let k = series_label(r);
             if !l.contains(&k) {
                 l.push(k);
             }
@@ -618,9 +618,7 @@ pub fn plot(rows: &[Row], path: &str) -> Result<(), BenchError> {
             let color = PALETTE[li % PALETTE.len()];
             let mut series: Vec<(f64, f64, usize)> = pts
                 .iter()
-                .filter(|(i, _, _)| {
-                    format!("{} {}", rows[*i].method, short_settings(&rows[*i].settings)) == *label
-                })
+                .filter(|(i, _, _)| series_label(&rows[*i]) == *label)
                 .map(|(i, x, y)| (*x, *y, rows[*i].resolution))
                 .collect();
             if series.is_empty() {
@@ -697,6 +695,16 @@ fn num(v: f64) -> String {
         format!("{v:.1}")
     } else {
         format!("{v:.3}")
+    }
+}
+
+/// The plot series of a row: method and settings, and the backend when it is not the CPU.
+fn series_label(r: &Row) -> String {
+    let k = format!("{} {}", r.method, short_settings(&r.settings));
+    if r.backend == "cpu" {
+        k
+    } else {
+        format!("{k} ({})", r.backend)
     }
 }
 

@@ -109,6 +109,11 @@ impl SalvaSim {
     /// One step; returns its wall time (s).
     pub fn step(&mut self) -> f64 {
         let dt = self.dt();
+        self.step_dt(dt)
+    }
+
+    /// One step of a given `dt` (s); returns its wall time (s).
+    pub fn step_dt(&mut self, dt: f32) -> f64 {
         let t0 = Instant::now();
         self.world.step(dt, &self.gravity);
         let w = t0.elapsed().as_secs_f64();
@@ -139,12 +144,14 @@ impl SalvaSim {
     }
 }
 
-/// Mean wall time of one salva3d step (ms) on `scene` over `steps` steps after one warm-up
-/// step, at the scene's DFSPH tolerance: the salva3d column of `sph_bench scale --backend cpu`
-/// (same scene, same resolution).
-pub fn step_time_ms(scene: &Scene, steps: usize) -> f64 {
+/// Mean wall time of one salva3d step (ms) on `scene` over `steps` steps of `dt` after `warm`
+/// warm-up steps, at the scene's DFSPH tolerance: the salva3d column of
+/// `sph_bench scale --backend cpu --salva` (same scene, resolution and time step as ours).
+pub fn step_time_ms(scene: &Scene, warm: usize, steps: usize, dt: f32) -> f64 {
     let mut s = SalvaSim::new(scene, scene.params.dfsph_max_density_error);
-    let _ = s.step();
-    let w: f64 = (0..steps.max(1)).map(|_| s.step()).sum();
+    for _ in 0..warm {
+        let _ = s.step_dt(dt);
+    }
+    let w: f64 = (0..steps.max(1)).map(|_| s.step_dt(dt)).sum();
     1e3 * w / steps.max(1) as f64
 }

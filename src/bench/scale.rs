@@ -51,10 +51,23 @@ pub struct ScaleRow {
     pub copy_gb_s: Option<f64>,
     /// dram_bytes_per_step / copy bandwidth (ms): the step's memory-bound floor.
     pub dram_floor_ms: Option<f64>,
+    /// salva3d's DFSPH on the same scene, resolution, tolerance and time step (ms per step;
+    /// `--salva`, CPU).
+    pub salva_ms_per_step: Option<f64>,
+    /// salva_ms_per_step / ms_per_step.
+    pub salva_ratio: Option<f64>,
+    /// Timed salva3d steps.
+    pub salva_steps: Option<usize>,
 }
 
 /// The benchmark scene: a column (k × k × 2k lattice) at the back of a 3k-long tank.
 pub fn scene(n: usize, method: Method, density_tol: Option<f64>) -> Scene {
+    Scene::from_file(scene_file(n, method, density_tol))
+        .expect("the scale scene is valid by construction")
+}
+
+/// The file of [`scene`].
+pub fn scene_file(n: usize, method: Method, density_tol: Option<f64>) -> SceneFile {
     let k = ((n as f64 / 2.0).cbrt()).round().max(2.0);
     let l = k * DP;
     let mut params = serde_yaml_ng::Mapping::new();
@@ -63,7 +76,7 @@ pub fn scene(n: usize, method: Method, density_tol: Option<f64>) -> Scene {
     if let Some(t) = density_tol {
         params.insert("dfsph_max_density_error".into(), t.into());
     }
-    let file = SceneFile {
+    SceneFile {
         name: format!("scale-{n}"),
         domain: Domain {
             min: [0.0; 3],
@@ -80,8 +93,7 @@ pub fn scene(n: usize, method: Method, density_tol: Option<f64>) -> Scene {
         obstacles: vec![],
         emitters: vec![],
         sinks: vec![],
-    };
-    Scene::from_file(file).expect("the scale scene is valid by construction")
+    }
 }
 
 /// Statics, initial particles and a simulation (on an empty CPU backend) for the uniforms.
@@ -172,6 +184,7 @@ pub fn run_size(
     method: Method,
     steps: usize,
     density_tol: Option<f64>,
+    salva_steps: usize,
 ) -> Result<ScaleRow, String> {
     let (mut sim, statics, particles) = setup(scene(requested, method, density_tol));
     let n = particles.n;
@@ -254,7 +267,16 @@ pub fn run_size(
         dram_bytes_per_step: None,
         copy_gb_s: None,
         dram_floor_ms: None,
+        salva_ms_per_step: None,
+        salva_ratio: None,
+        salva_steps: None,
     };
+    if salva_steps > 0 {
+        let ms_s = salva_step_ms(sim.scene(), 1, salva_steps, dt as f32)?;
+        row.salva_ms_per_step = Some(ms_s);
+        row.salva_ratio = Some(ms_s / ms);
+        row.salva_steps = Some(salva_steps);
+    }
     if let Some(g) = &mut gpu {
         let profiled = 5;
         g.set_profiling(true);
@@ -291,6 +313,17 @@ pub fn run_size(
     Ok(row)
 }
 
+/// salva3d's mean step time (ms) on `scene` (the `salva` feature; without it an error).
+#[cfg(feature = "salva")]
+fn salva_step_ms(scene: &Scene, warm: usize, steps: usize, dt: f32) -> Result<f64, String> {
+    Ok(super::salva::step_time_ms(scene, warm, steps, dt))
+}
+
+#[cfg(not(feature = "salva"))]
+fn salva_step_ms(_: &Scene, _: usize, _: usize, _: f32) -> Result<f64, String> {
+    Err("--salva needs a build with `--features salva`".into())
+}
+
 /// Runs every size and prints the rows.
 pub fn run(
     choice: BackendChoice,
@@ -298,11 +331,12 @@ pub fn run(
     method: Method,
     steps: usize,
     density_tol: Option<f64>,
+    salva_steps: usize,
     json: bool,
 ) -> Result<Vec<ScaleRow>, String> {
     let mut rows = Vec::new();
     for &n in sizes {
-        let r = run_size(choice, n, method, steps, density_tol)?;
+        let r = run_size(choice, n, method, steps, density_tol, salva_steps)?;
         if json {
             println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
         } else {
@@ -332,6 +366,9 @@ pub fn run(
                 r.dram_floor_ms.map_or("-".into(), |x| format!("{x:.3}")),
                 shares.join(", ")
             );
+            if let (Some(m), Some(q)) = (r.salva_ms_per_step, r.salva_ratio) {
+                println!("  salva3d {m:.3} ms/step: {q:.2}x ours");
+            }
         }
         rows.push(r);
     }

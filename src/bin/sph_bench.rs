@@ -3,8 +3,10 @@
 //! `sph_bench validate <hydrostatic|dam-break> [--solver dfsph|wcsph|seed] [--backend cpu|gpu|auto]
 //! [--resolution N] [--json]` runs one validation case and prints its metrics and pass/fail.
 //! `sph_bench scale [--backend gpu|cpu] [--sizes 100000,1000000] [--solver wcsph] [--steps N]
-//! [--json]` reports ms per step per size (GPU: stage shares from pass timestamps, DFSPH
-//! iterations, GPU bytes per particle, estimated DRAM traffic over a measured copy bandwidth).
+//! [--salva STEPS] [--json]` reports ms per step per size (GPU: stage shares from pass
+//! timestamps, DFSPH iterations, GPU bytes per particle, estimated DRAM traffic over a measured
+//! copy bandwidth; `--salva`: salva3d's step time on the same scene as a ratio); `scale --skip`
+//! measures what each feature costs and that a switched-off one costs nothing.
 //! `pareto` runs the run-time/error sweep, `stress` the randomized stability suite, `render` a
 //! side view of any scene at any time (`validate --png FILE` too).
 
@@ -112,7 +114,18 @@ enum Cmd {
         /// DFSPH density tolerance (%).
         #[arg(long)]
         density_tol: Option<f64>,
-        /// Print one JSON object per size.
+        /// Also time salva3d's DFSPH on the same scene and time step (this many steps per size;
+        /// needs `--features salva` and `--solver dfsph`).
+        #[arg(long, default_value_t = 0)]
+        salva: usize,
+        /// Instead of sizes: the skip measurement at the first size (minimal pipeline, each
+        /// feature added, all on, all switched off at run time), `--steps` steps per round.
+        #[arg(long)]
+        skip: bool,
+        /// Interleaved rounds of the skip measurement.
+        #[arg(long, default_value_t = 5)]
+        rounds: usize,
+        /// Print one JSON object per size (or variant).
         #[arg(long)]
         json: bool,
     },
@@ -127,6 +140,15 @@ enum Cmd {
         /// Replace the resolution lists, e.g. --resolutions 10,20,40,80.
         #[arg(long, value_delimiter = ',')]
         resolutions: Option<Vec<usize>>,
+        /// Backend of our methods (salva3d always runs on the CPU; with `gpu` it is left out).
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        /// Only these methods (dfsph, wcsph, seed, salva3d), e.g. --methods dfsph,wcsph.
+        #[arg(long, value_delimiter = ',')]
+        methods: Option<Vec<String>>,
+        /// Only these cases (dam-break, hydrostatic).
+        #[arg(long, value_delimiter = ',')]
+        cases: Option<Vec<String>>,
         /// Print one JSON object per row.
         #[arg(long)]
         json: bool,
@@ -203,6 +225,9 @@ fn main() -> Result<()> {
             out,
             quick,
             resolutions,
+            backend,
+            methods,
+            cases,
             json,
             from_json,
         } => {
@@ -224,7 +249,15 @@ fn main() -> Result<()> {
                 );
                 return Ok(());
             }
-            return pareto(&out, quick, resolutions.as_deref(), json);
+            return pareto(
+                &out,
+                quick,
+                resolutions.as_deref(),
+                backend,
+                methods.as_deref(),
+                cases.as_deref(),
+                json,
+            );
         }
         Cmd::Stress {
             cases,
@@ -425,17 +458,44 @@ fn main() -> Result<()> {
             solver,
             steps,
             density_tol,
+            salva,
+            skip,
+            rounds,
             json,
         } => {
             let Some(method) = Method::parse(&solver) else {
                 bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
             };
+            if salva > 0 && method != Method::Dfsph {
+                bail!("--salva compares DFSPH with DFSPH: add --solver dfsph");
+            }
+            if skip {
+                let n = *sizes.first().unwrap_or(&100_000);
+                let rows = sph_fluid::bench::skip::run(
+                    backend.choice(),
+                    n,
+                    method,
+                    5,
+                    steps,
+                    rounds.max(1),
+                )
+                .map_err(anyhow::Error::msg)?;
+                if json {
+                    for r in &rows {
+                        println!("{}", serde_json::to_string(r)?);
+                    }
+                } else {
+                    print!("{}", sph_fluid::bench::skip::markdown(&rows));
+                }
+                return Ok(());
+            }
             sph_fluid::bench::scale::run(
                 backend.choice(),
                 &sizes,
                 method,
                 steps,
                 density_tol,
+                salva,
                 json,
             )
             .map_err(anyhow::Error::msg)?;
@@ -475,8 +535,39 @@ fn parse_size(s: &str) -> Result<(u32, u32)> {
     Ok((w, h))
 }
 
-fn pareto(out: &str, quick: bool, resolutions: Option<&[usize]>, json: bool) -> Result<()> {
-    let plan = pareto::plan(quick, resolutions);
+fn pareto(
+    out: &str,
+    quick: bool,
+    resolutions: Option<&[usize]>,
+    backend: Backend,
+    methods: Option<&[String]>,
+    cases: Option<&[String]>,
+    json: bool,
+) -> Result<()> {
+    let mut plan = pareto::plan(quick, resolutions);
+    if let Some(ms) = methods {
+        for m in ms {
+            if !["dfsph", "wcsph", "seed", "salva3d"].contains(&m.as_str()) {
+                bail!("unknown method `{m}` in --methods: dfsph, wcsph, seed or salva3d");
+            }
+        }
+        plan.jobs
+            .retain(|j| ms.iter().any(|m| m == j.method.method()));
+    }
+    if let Some(cs) = cases {
+        for c in cs {
+            if !["dam-break", "hydrostatic"].contains(&c.as_str()) {
+                bail!("unknown case `{c}` in --cases: dam-break or hydrostatic");
+            }
+        }
+        plan.jobs.retain(|j| cs.iter().any(|c| c == j.case.name()));
+    }
+    if backend != Backend::Cpu {
+        // salva3d is a CPU library: its rows come from a CPU run
+        plan.jobs
+            .retain(|j| !matches!(j.method, pareto::MethodSpec::Salva(_)));
+    }
+    let choice = backend.choice();
     let bar = indicatif::ProgressBar::new(plan.jobs.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
@@ -492,7 +583,7 @@ fn pareto(out: &str, quick: bool, resolutions: Option<&[usize]>, json: bool) -> 
             job.method.settings(),
             job.resolution
         ));
-        let row = pareto::run_job(job, plan.hydro_t)?;
+        let row = pareto::run_job(job, plan.hydro_t, choice)?;
         if json {
             bar.suspend(|| println!("{}", serde_json::to_string(&row).unwrap_or_default()));
         }
