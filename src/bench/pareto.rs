@@ -55,6 +55,26 @@ impl MethodSpec {
     pub fn label(&self) -> String {
         format!("{} {}", self.method(), self.settings())
     }
+    /// Whether a `--methods` entry selects this method: `dfsph` (every setting) or
+    /// `dfsph@1` (tolerance 1 %), `wcsph@10` (c0 = 10 v_max), `seed@0` (no cap), `seed@32`,
+    /// `salva3d@0.1`.
+    pub fn matches(&self, entry: &str) -> bool {
+        let (name, setting) = match entry.split_once('@') {
+            Some((n, v)) => (n, Some(v)),
+            None => (entry, None),
+        };
+        if name != self.method() {
+            return false;
+        }
+        let Some(v) = setting else { return true };
+        let Ok(x) = v.parse::<f64>() else {
+            return false;
+        };
+        match self {
+            MethodSpec::Dfsph(t) | MethodSpec::Salva(t) | MethodSpec::Wcsph(t) => *t == x,
+            MethodSpec::Seed(n) => *n as f64 == x,
+        }
+    }
 }
 
 /// The methods of the sweep, in table order (salva3d last, when compiled in).
@@ -117,7 +137,7 @@ pub struct Plan {
 
 /// The default sweep (fits 30 minutes on the 2-core box): every method at resolution 10 for
 /// both cases and at 20 for the dam break, except salva3d at 20 (it alone took over 20 minutes
-/// there). `quick`: every method at resolution 10, hydrostatic for 0.5 s. `resolutions`, when
+/// there), and the dam break at 40 for DFSPH 1 %, WCSPH c0 = 10 v_max and the seed method. `quick`: every method at resolution 10, hydrostatic for 0.5 s. `resolutions`, when
 /// given, replaces the resolution lists (every method, both cases; `--methods` and `--cases`
 /// narrow it).
 pub fn plan(quick: bool, resolutions: Option<&[usize]>) -> Plan {
@@ -157,6 +177,17 @@ pub fn plan(quick: bool, resolutions: Option<&[usize]>) -> Plan {
                 resolution: 20,
             });
         }
+    }
+    for m in [
+        MethodSpec::Dfsph(1.0),
+        MethodSpec::Wcsph(10.0),
+        MethodSpec::Seed(0),
+    ] {
+        jobs.push(Job {
+            method: m,
+            case: Case::DamBreak,
+            resolution: 40,
+        });
     }
     Plan { jobs, hydro_t: 1.0 }
 }

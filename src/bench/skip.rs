@@ -49,6 +49,9 @@ pub struct SkipRow {
     pub ms_max: f64,
     /// ms_per_step over the reference row's (`minimal`, or `+obstacle` for the switched-off row).
     pub ratio: f64,
+    /// The same with the fastest rounds (ms_min over the reference's ms_min): on a shared
+    /// machine the least disturbed estimate.
+    pub ratio_min: f64,
     /// The reference row's name.
     pub reference: String,
     /// Most stages one timed step ran.
@@ -197,11 +200,12 @@ pub fn run(
         s.sort_by(f64::total_cmp);
         s[s.len() / 2]
     };
-    let base = median(&sims[0].2);
+    let fastest = |t: &[f64]| t.iter().copied().fold(f64::INFINITY, f64::min);
+    let base = (median(&sims[0].2), fastest(&sims[0].2));
     let obst = sims
         .iter()
         .find(|s| s.0 == "+obstacle")
-        .map(|s| median(&s.2))
+        .map(|s| (median(&s.2), fastest(&s.2)))
         .unwrap_or(base);
     Ok(sims
         .iter_mut()
@@ -221,9 +225,10 @@ pub fn run(
                 steps,
                 rounds,
                 ms_per_step: ms,
-                ms_min: times.iter().copied().fold(f64::INFINITY, f64::min),
+                ms_min: fastest(times),
                 ms_max: times.iter().copied().fold(0.0, f64::max),
-                ratio: ms / r,
+                ratio: ms / r.0,
+                ratio_min: fastest(times) / r.1,
                 reference: reference.into(),
                 stages: most.0,
                 dispatches: most.1,
@@ -236,11 +241,11 @@ pub fn run(
 /// The rows as a Markdown table.
 pub fn markdown(rows: &[SkipRow]) -> String {
     let mut s = String::from(
-        "| variant | particles | boundary | ms/step (median) | min … max | vs | ratio | stages | dispatches | DFSPH it/step |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| variant | particles | boundary | ms/step (median) | min … max | vs | ratio (median) | ratio (min) | stages | dispatches | DFSPH it/step |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s.push_str(&format!(
-            "| {} | {} | {} | {:.3} | {:.3} … {:.3} | {} | {:.3} | {} | {} | {:.1} |\n",
+            "| {} | {} | {} | {:.3} | {:.3} … {:.3} | {} | {:.3} | {:.3} | {} | {} | {:.1} |\n",
             r.variant,
             r.particles,
             r.boundary,
@@ -249,6 +254,7 @@ pub fn markdown(rows: &[SkipRow]) -> String {
             r.ms_max,
             r.reference,
             r.ratio,
+            r.ratio_min,
             r.stages,
             r.dispatches.map_or("-".into(), |d| d.to_string()),
             r.dfsph_iterations_per_step

@@ -143,7 +143,8 @@ enum Cmd {
         /// Backend of our methods (salva3d always runs on the CPU; with `gpu` it is left out).
         #[arg(long, value_enum, default_value = "cpu")]
         backend: Backend,
-        /// Only these methods (dfsph, wcsph, seed, salva3d), e.g. --methods dfsph,wcsph.
+        /// Only these methods (dfsph, wcsph, seed, salva3d), or one setting of them (dfsph@1,
+        /// wcsph@10, seed@0, seed@32, salva3d@0.1), e.g. --methods dfsph@1,wcsph@10.
         #[arg(long, value_delimiter = ',')]
         methods: Option<Vec<String>>,
         /// Only these cases (dam-break, hydrostatic).
@@ -546,13 +547,16 @@ fn pareto(
 ) -> Result<()> {
     let mut plan = pareto::plan(quick, resolutions);
     if let Some(ms) = methods {
+        let all = pareto::methods();
         for m in ms {
-            if !["dfsph", "wcsph", "seed", "salva3d"].contains(&m.as_str()) {
-                bail!("unknown method `{m}` in --methods: dfsph, wcsph, seed or salva3d");
+            if !all.iter().any(|x| x.matches(m)) {
+                bail!(
+                    "unknown method `{m}` in --methods: dfsph, wcsph, seed or salva3d, optionally \
+                     with a setting of the sweep (dfsph@1, wcsph@10, seed@32, salva3d@0.1)"
+                );
             }
         }
-        plan.jobs
-            .retain(|j| ms.iter().any(|m| m == j.method.method()));
+        plan.jobs.retain(|j| ms.iter().any(|m| j.method.matches(m)));
     }
     if let Some(cs) = cases {
         for c in cs {
