@@ -135,7 +135,7 @@ pub struct Features {
     pub viscosity: bool,
     /// γ > 0: the surface normal and tension passes run.
     pub surface_tension: bool,
-    /// Any emitter exists.
+    /// A nozzle layer is due this step (`Simulation::features` alone: any emitter exists).
     pub emitters: bool,
     /// Any sink exists.
     pub sinks: bool,
@@ -402,6 +402,8 @@ pub struct Simulation {
     last_a_max: f32,
     c0: f64,
     seed_k: f64,
+    /// [`Simulation::v_max_estimate`], re-derived with c0 whenever parameters or emitters change.
+    v_est: f64,
     /// The features of the last step (emitters: candidates were due).
     last_features: Option<Features>,
     /// DFSPH iterations (divergence, density) of the last step.
@@ -488,6 +490,7 @@ impl Simulation {
         let mut sim = Simulation {
             c0: 0.0,
             seed_k: 0.0,
+            v_est: 0.0,
             last_features: None,
             last_iters: (0, 0),
             scene,
@@ -512,7 +515,9 @@ impl Simulation {
     }
 
     fn derive_constants(&mut self) {
-        let v = self.v_max_estimate();
+        let defs: Vec<EmitterDef> = self.emitters.iter().map(|e| e.def.clone()).collect();
+        let v = self.scene.v_max_estimate_with(&self.params, &defs);
+        self.v_est = v;
         self.c0 = wcsph_c0(v, &self.params);
         self.seed_k = if self.params.seed_stiffness > 0.0 {
             self.params.seed_stiffness
@@ -523,9 +528,9 @@ impl Simulation {
 
     /// The largest speed expected now ([`Scene::v_max_estimate_with`] over the current
     /// parameters and emitters): c0 = 10 × this and the seed's k = (10 × this)² when derived.
+    /// Derived when parameters or emitters change, not per step.
     pub fn v_max_estimate(&self) -> f64 {
-        let defs: Vec<EmitterDef> = self.emitters.iter().map(|e| e.def.clone()).collect();
-        self.scene.v_max_estimate_with(&self.params, &defs)
+        self.v_est
     }
 
     /// The scene.

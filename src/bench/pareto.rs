@@ -137,9 +137,10 @@ pub struct Plan {
 
 /// The default sweep (fits 30 minutes on the 2-core box): every method at resolution 10 for
 /// both cases and at 20 for the dam break, except salva3d at 20 (it alone took over 20 minutes
-/// there), and the dam break at 40 for DFSPH 1 %, WCSPH c0 = 10 v_max and the seed method. `quick`: every method at resolution 10, hydrostatic for 0.5 s. `resolutions`, when
-/// given, replaces the resolution lists (every method, both cases; `--methods` and `--cases`
-/// narrow it).
+/// there), and the dam break at 40 for DFSPH 1 %, WCSPH c0 = 10 v_max and the seed method.
+/// `quick`: every method at resolution 10, hydrostatic for 0.5 s. `resolutions`, when given,
+/// replaces the resolution lists (every method, both cases; `--methods` and `--cases` narrow
+/// it).
 pub fn plan(quick: bool, resolutions: Option<&[usize]>) -> Plan {
     let ms = methods();
     let mut jobs = Vec::new();

@@ -188,7 +188,8 @@ pub fn run(
             for _ in 0..steps {
                 let st = sim.step().map_err(|e| format!("{v}: {e}"))?;
                 *iters += u64::from(st.divergence_iterations + st.density_iterations);
-                // counted outside the timed loop's arithmetic: a few vector lengths
+                // inside the timed loop: one list of ≤ 40 names per step, negligible against
+                // a step (≥ 1 ms)
                 most.0 = most.0.max(sim.last_stages().len());
                 most.1 = most.1.max(sim.last_dispatch_count());
             }

@@ -172,8 +172,8 @@ fn sphere_within_walls(
                 q[a] = w;
             }
         }
-        let free: Vec<usize> = (0..3).filter(|&a| wall[a].is_none()).collect();
-        if r2 <= 0.0 || free.is_empty() {
+        let first_free = (0..3).find(|&a| wall[a].is_none())?;
+        if r2 <= 0.0 {
             return None;
         }
         let mut dir = q - cc;
@@ -182,7 +182,7 @@ fn sphere_within_walls(
             dir /= dl;
         } else {
             dir = Vec3::ZERO;
-            dir[free[0]] = 1.0;
+            dir[first_free] = 1.0;
         }
         let p = cc + dir * r2.sqrt();
         if p.cmpge(lo).all() && p.cmple(hi).all() {
