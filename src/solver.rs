@@ -369,6 +369,14 @@ pub trait Backend: Send {
     fn dispatch_count(&self) -> Option<usize> {
         None
     }
+    /// What runs the steps, for logs: `cpu`, or `gpu` with the adapter.
+    fn describe(&self) -> String {
+        self.name().to_string()
+    }
+    /// A fresh backend of the same kind, on the same device, for new statics and particles
+    /// (what [`Simulation::reset`] needs when the spacing, and so the grid, changed), or why
+    /// it cannot be made (a lost GPU device, too little memory).
+    fn remake(&self, statics: &Statics, p: &Particles) -> Result<Box<dyn Backend>, String>;
 }
 
 /// Everything fixed for the lifetime of a scene that the backends need.
@@ -693,13 +701,34 @@ impl Simulation {
     }
 
     /// Returns to the scene's initial state: its particles, emitters and sinks. Parameters keep
-    /// their current values, read-only ones included, so a reset is how a new spacing takes
-    /// effect. If the scene cannot be rebuilt with them, nothing changes and the error says why.
+    /// their current values. If the scene cannot be rebuilt with them, nothing changes and the
+    /// error says why.
+    ///
+    /// The new state runs on a backend of the same kind as before, on the same device (a GPU
+    /// simulation stays on the GPU). Should that backend fail to come up, the reset goes on with
+    /// the CPU backend and logs why, so the node keeps working; [`Simulation::backend_name`]
+    /// tells which one runs. The old backend is released only once the new one exists.
     pub fn reset(&mut self) -> Result<(), SolverError> {
         let scene = Scene::build(self.scene.file.clone(), Some(self.params.clone()))
             .map_err(|e| SolverError::Invalid(e.to_string()))?;
-        *self = Simulation::new(scene);
+        let old = &self.backend;
+        let sim = Simulation::with_backend(scene, |s, p| match old.remake(s, &p) {
+            Ok(b) => b,
+            Err(e) => {
+                log::warn!(
+                    "reset: the {} backend could not be rebuilt ({e}); going on with the CPU backend",
+                    old.describe()
+                );
+                Box::new(CpuSolver::new(s, p))
+            }
+        });
+        *self = sim;
         Ok(())
+    }
+
+    /// What runs the steps: `cpu`, or `gpu` with the adapter ([`Backend::describe`]).
+    pub fn backend_description(&self) -> String {
+        self.backend.describe()
     }
 
     /// The uniforms for a step of length `dt`.

@@ -409,6 +409,40 @@ impl sph_fluid::solver::Backend for NanOnce {
     fn load(&mut self, p: &sph_fluid::particles::Particles) {
         self.inner.load(p)
     }
+    fn remake(
+        &self,
+        _statics: &sph_fluid::solver::Statics,
+        _p: &sph_fluid::particles::Particles,
+    ) -> Result<Box<dyn sph_fluid::solver::Backend>, String> {
+        // what a lost GPU device answers
+        Err("injected: the device was lost".into())
+    }
+}
+
+/// A backend that cannot be rebuilt (a lost GPU device) does not leave the reset without one:
+/// the simulation goes on with the CPU backend, back at the scene's start.
+#[test]
+fn reset_goes_on_with_the_cpu_when_the_backend_cannot_be_rebuilt() {
+    let mut sim = Simulation::with_backend(tiny_dam(), |statics, particles| {
+        Box::new(NanOnce {
+            inner: sph_fluid::cpu::CpuSolver::new(statics, particles),
+            fired: false,
+        })
+    });
+    let n0 = sim.len();
+    for _ in 0..3 {
+        sim.step().expect("step");
+    }
+    assert_eq!(sim.totals.rollbacks, 1, "the injected NaN was rolled back");
+    sim.reset().expect("reset");
+    assert_eq!(sim.backend_name(), "cpu");
+    assert_eq!((sim.steps(), sim.len()), (0, n0));
+    let mut reference = Simulation::new(tiny_dam());
+    let (a, b) = (sim.step().expect("step"), reference.step().expect("step"));
+    // a rebuilt NanOnce would inject again and halve the step
+    assert_eq!(a.dt, b.dt, "the same state as a fresh CPU simulation");
+    assert_eq!(sim.totals.rollbacks, 0);
+    assert_eq!(sim.frame().pos, reference.frame().pos);
 }
 
 #[test]

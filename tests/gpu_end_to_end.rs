@@ -496,3 +496,57 @@ fn backend_choice_and_cpu_fallback() {
     assert_eq!(sim.backend_name(), "cpu");
     sim.step().expect("step");
 }
+
+/// A reset stays on the GPU, on the same device (the node's `reset` service), with the
+/// parameters changed at run time kept, and the rebuilt GPU backend steps like the CPU twin
+/// reset the same way.
+#[test]
+fn reset_keeps_the_gpu_backend() {
+    if ctx().is_none() {
+        return;
+    }
+    let change = [
+        ("solver".to_string(), ParamValue::String("wcsph".into())),
+        ("viscosity".to_string(), ParamValue::Double(1e-3)),
+    ];
+    let mut gpu = Simulation::try_with_backend(nozzle_scene(false), |s, p| {
+        make_backend(BackendChoice::Gpu, s, p)
+    })
+    .expect("gpu");
+    let mut cpu = Simulation::new(nozzle_scene(false));
+    let n0 = gpu.len();
+    for sim in [&mut cpu, &mut gpu] {
+        for _ in 0..30 {
+            sim.step().expect("step");
+        }
+        assert!(sim.totals.emitted > 0, "the nozzle emitted");
+        sim.set_params(&change).expect("runtime change");
+        sim.reset().expect("reset");
+        assert_eq!(
+            (sim.steps(), sim.time(), sim.len()),
+            (0, 0.0, n0),
+            "back at the start"
+        );
+        assert_eq!(
+            sim.params().solver,
+            "wcsph",
+            "run-time parameters survive a reset"
+        );
+    }
+    assert_eq!(gpu.backend_name(), "gpu", "the reset left the GPU");
+    assert!(
+        gpu.backend_description().starts_with("gpu ("),
+        "{}",
+        gpu.backend_description()
+    );
+    for sim in [&mut cpu, &mut gpu] {
+        for _ in 0..20 {
+            sim.step().expect("step after the reset");
+        }
+    }
+    let (c, g) = (stats(&mut cpu), stats(&mut gpu));
+    report("20 steps after a reset", [c, g]);
+    assert!((c.t - g.t).abs() < 1e-9, "same time steps");
+    assert!(rel(c.rho, g.rho) < 1e-3, "mean density");
+    assert!(rel(c.ke, g.ke) < 1e-2, "kinetic energy");
+}

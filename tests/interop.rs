@@ -179,3 +179,21 @@ fn sim_time_from_an_external_clock() {
 fn rosout_logging() {
     case(110, "test_rosout.py", "/sph_fluid", LIGHT);
 }
+
+/// The node on the GPU backend (lavapipe here and in CI: `tests/gpu_env.sh` exports
+/// WGPU_BACKEND=vulkan; a missing adapter makes the node exit, and the case fails).
+#[test]
+fn node_on_the_gpu_backend() {
+    case(
+        111,
+        "test_gpu_node.py",
+        "/sph_fluid",
+        &[
+            "--ros-args",
+            "-p",
+            "particle_spacing:=0.02",
+            "-p",
+            "backend:=gpu",
+        ],
+    );
+}

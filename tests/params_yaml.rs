@@ -46,6 +46,10 @@ fn bad_overrides_fail_before_dds() {
         ),
         (vec!["--scene", "/nonexistent.yaml"], "nonexistent"),
         (vec!["--bogus"], "unknown argument"),
+        (
+            vec!["--ros-args", "-p", "backend:=tpu"],
+            "not one of: auto, gpu, cpu",
+        ),
     ] {
         let err = node::configure(args.iter().map(|s| s.to_string()).collect())
             .err()

@@ -65,6 +65,8 @@
     publish_clock: false
     # Record every published cloud and stats message to this rosbag2 (MCAP) directory; empty = off; start-up
     record: ""
+    # What runs the steps: auto = the GPU (wgpu) when there is a real one, else the CPU (faster than a CPU-emulated Vulkan); gpu = wgpu on any adapter, or fail at start-up; cpu = the CPU reference; one of auto, gpu, cpu; start-up
+    backend: "auto"
     # Worker threads of the CPU solver; 0 = all cores but one (the ROS side keeps one); [0, 256]; start-up
     solver_threads: 0
     # Particle slots kept free for emitters added at run time, when the scene sets no capacity; [0, 50000000]; start-up

@@ -563,6 +563,9 @@ impl Backend for CpuSolver {
     fn name(&self) -> &'static str {
         "cpu"
     }
+    fn remake(&self, statics: &Statics, p: &Particles) -> Result<Box<dyn Backend>, String> {
+        Ok(Box::new(CpuSolver::new(statics, p.clone())))
+    }
     fn step(
         &mut self,
         u: &SimUniforms,

@@ -142,7 +142,9 @@ impl AdapterReport {
     }
 }
 
-/// The device, its queue and the error records. One per solver thread.
+/// The device, its queue and the error records. One per solver thread; a clone shares them (a
+/// backend rebuilt on the same device after a reset).
+#[derive(Clone)]
 pub struct GpuContext {
     /// The logical device.
     pub device: wgpu::Device,
@@ -269,6 +271,13 @@ impl GpuContext {
         self.report
             .features
             .contains(wgpu::Features::TIMESTAMP_QUERY)
+    }
+
+    /// Why the device was lost (reason: message), if it was; it never comes back.
+    pub fn lost_reason(&self) -> Option<String> {
+        let l = self.lost.lock().ok()?;
+        l.as_ref()
+            .map(|(reason, message)| format!("{reason}: {message}"))
     }
 
     /// Fails with `DeviceLost` or `Uncaptured` (draining the record) if anything went wrong

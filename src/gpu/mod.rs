@@ -105,7 +105,12 @@ pub fn make_backend(
         {
             Ok(g) => Ok(Box::new(g)),
             Err(e) => {
-                log::warn!("backend auto: using the CPU backend ({e})");
+                if matches!(e, GpuError::NoAdapter { .. }) {
+                    // what auto is for: no real GPU here
+                    log::info!("backend auto: using the CPU backend ({e})");
+                } else {
+                    log::warn!("backend auto: the GPU backend failed, using the CPU backend ({e})");
+                }
                 Ok(Box::new(CpuSolver::new(statics, p)))
             }
         },
@@ -1076,6 +1081,18 @@ impl Backend for GpuSolver {
     }
     fn dispatch_count(&self) -> Option<usize> {
         Some(self.trace.len())
+    }
+    fn describe(&self) -> String {
+        let r = &self.ctx.report;
+        format!("gpu ({}, {:?}, {:?})", r.name, r.backend, r.device_type)
+    }
+    fn remake(&self, statics: &Statics, p: &Particles) -> Result<Box<dyn Backend>, String> {
+        if let Some(e) = self.ctx.lost_reason() {
+            return Err(format!("the device was lost: {e}"));
+        }
+        GpuSolver::new(self.ctx.clone(), statics, p)
+            .map(|g| Box::new(g) as Box<dyn Backend>)
+            .map_err(|e| e.to_string())
     }
     fn step(
         &mut self,

@@ -82,6 +82,9 @@ pub enum NodeError {
     /// Services.
     #[error(transparent)]
     Setup(#[from] SetupError),
+    /// `backend:=gpu` and the GPU backend could not be brought up.
+    #[error("backend gpu: {0} (backend:=auto falls back to the CPU backend instead)")]
+    Backend(String),
     /// The recorder.
     #[error(transparent)]
     Record(#[from] crate::ros::record::RecordError),
@@ -533,8 +536,17 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
     };
     let scene_name = scene.file.name.clone();
     let (n0, cap) = (scene.positions.len(), scene.capacity);
+    let choice: crate::gpu::BackendChoice =
+        settings.backend.parse().map_err(NodeError::Override)?;
+    let sim = Simulation::try_with_backend(scene, |s, p| crate::gpu::make_backend(choice, s, p))
+        .map_err(|e| NodeError::Backend(e.to_string()))?;
+    log::info!(
+        "backend {}: {}",
+        settings.backend,
+        sim.backend_description()
+    );
     let solver = SolverThread::spawn(
-        Simulation::new(scene),
+        sim,
         Pacing {
             rate_hz: settings.publish_rate,
         },
@@ -711,6 +723,7 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
         .run_secs
         .map(|s| tokio::time::Instant::now() + Duration::from_secs_f64(s));
     let mut frame: u64 = 0;
+    let started = std::time::Instant::now();
     let mut buf = Vec::new();
     let mut fields =
         parse_fields(&settings.cloud_fields).map_err(|e| NodeError::Override(e.to_string()))?;
@@ -783,7 +796,18 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
             _ = async { match end { Some(e) => tokio::time::sleep_until(e).await, None => std::future::pending().await } } => break,
         }
     }
-    log::info!("{fqn} shutting down after {frame} frames");
+    let snap = snapshots.borrow().clone();
+    let wall = started.elapsed().as_secs_f64().max(1e-9);
+    log::info!(
+        "{fqn} shutting down after {frame} frames: {:.4} s simulated (since the start or the last \
+         reset) in {wall:.2} s, {:.4}x real time, {} steps, {} particles, last step {:.2} ms on {}",
+        snap.last.t,
+        snap.last.t / wall,
+        snap.last.steps,
+        snap.last.particles,
+        snap.last.wall_ms,
+        snap.backend
+    );
     if let Some(r) = recorder {
         match r.finish() {
             Ok(n) => log::info!("recorded {n} messages to {}", settings.record),

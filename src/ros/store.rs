@@ -17,6 +17,9 @@ use crate::ros::point_cloud::CLOUD_FIELDS;
 /// QoS reliability choices of the cloud publisher.
 pub const RELIABILITY: &[&str] = &["reliable", "best_effort"];
 
+/// Step backends the node can run on (`crate::gpu::BackendChoice`).
+pub const BACKENDS: &[&str] = &["auto", "gpu", "cpu"];
+
 /// The node's own parameters (publishing, clock, recording, threads). Defaults as text; the typed
 /// defaults are in [`NodeStore::new`].
 pub static NODE_PARAMS: &[ParamSpec] = &[
@@ -118,6 +121,17 @@ pub static NODE_PARAMS: &[ParamSpec] = &[
         default: "",
     },
     ParamSpec {
+        name: "backend",
+        kind: ParamKind::String,
+        unit: "",
+        description: "What runs the steps: auto = the GPU (wgpu) when there is a real one, else the CPU \
+                      (faster than a CPU-emulated Vulkan); gpu = wgpu on any adapter, or fail at start-up; \
+                      cpu = the CPU reference",
+        range: ParamRange::Choices(BACKENDS),
+        runtime: false,
+        default: "auto",
+    },
+    ParamSpec {
         name: "solver_threads",
         kind: ParamKind::Integer,
         unit: "1",
@@ -163,6 +177,8 @@ pub struct NodeSettings {
     pub publish_clock: bool,
     /// `record`
     pub record: String,
+    /// `backend` (auto, gpu or cpu)
+    pub backend: String,
     /// `solver_threads`
     pub solver_threads: usize,
     /// `emitter_capacity`
@@ -182,6 +198,7 @@ impl Default for NodeSettings {
             use_sim_time: false,
             publish_clock: false,
             record: String::new(),
+            backend: "auto".into(),
             solver_threads: 0,
             emitter_capacity: 50_000,
         }
@@ -207,6 +224,7 @@ impl NodeSettings {
             "use_sim_time" => ParamValue::Bool(self.use_sim_time),
             "publish_clock" => ParamValue::Bool(self.publish_clock),
             "record" => ParamValue::String(self.record.clone()),
+            "backend" => ParamValue::String(self.backend.clone()),
             "solver_threads" => ParamValue::Integer(self.solver_threads as i64),
             "emitter_capacity" => ParamValue::Integer(self.emitter_capacity as i64),
             _ => return None,
@@ -230,6 +248,7 @@ impl NodeSettings {
             ("use_sim_time", ParamValue::Bool(b)) => self.use_sim_time = *b,
             ("publish_clock", ParamValue::Bool(b)) => self.publish_clock = *b,
             ("record", ParamValue::String(s)) => self.record = s.clone(),
+            ("backend", ParamValue::String(s)) => self.backend = s.clone(),
             ("solver_threads", ParamValue::Integer(i)) => self.solver_threads = to_usize(*i),
             ("emitter_capacity", ParamValue::Integer(i)) => self.emitter_capacity = to_usize(*i),
             _ => return Err(format!("parameter '{name}' got a value of the wrong type")),

@@ -28,7 +28,7 @@ FLUID = ["solver", "particle_spacing", "rest_density", "viscosity", "xsph", "sur
          "dfsph_max_iterations", "wcsph_speed_of_sound", "seed_stiffness", "seed_neighbor_cap", "max_speed",
          "time_scale"]
 NODE_OWN = ["scene", "publish_rate", "cloud_fields", "cloud_max_points", "frame_id", "qos.reliability", "qos.depth",
-            "use_sim_time", "publish_clock", "record", "solver_threads", "emitter_capacity", "emitters", "sinks"]
+            "use_sim_time", "publish_clock", "record", "backend", "solver_threads", "emitter_capacity", "emitters", "sinks"]
 res = call(node, client.list_parameters())
 names = set(res.result.names) if res else set()
 check(set(FLUID + NODE_OWN) <= names, f"list_parameters has every parameter (missing {set(FLUID + NODE_OWN) - names})")
