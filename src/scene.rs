@@ -359,6 +359,19 @@ impl Scene {
                     ));
                 }
             }
+            // two blocks sharing volume would put particles on top of each other (twice the
+            // density there, and a zero distance no kernel can push apart)
+            if let Some(j) = file.fluid_blocks[..i].iter().position(|o| {
+                (0..3).all(|a| b.min[a] < o.max[a] - eps && b.max[a] > o.min[a] + eps)
+            }) {
+                return Err(invalid(
+                    &key,
+                    format!(
+                        "overlaps fluid_blocks[{j}] (its particles would sit on top of the other's); \
+                         make the blocks touch or split them"
+                    ),
+                ));
+            }
             let before = positions.len();
             fill_box(&b.min, &b.max, dp, &mut positions);
             if positions.len() == before {

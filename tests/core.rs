@@ -174,6 +174,19 @@ fn bad_scene_files_name_the_key() {
     ));
     assert!(e.contains("overlaps obstacles[0]"), "{e}");
     let e = scene_err(&format!(
+        "{DOMAIN}fluid_blocks:\n  - {{min: [0, 0, 0], max: [0.2, 0.2, 0.1]}}\n  - {{min: [0.3, 0, 0], max: [0.4, 0.2, 0.1]}}\n  - {{min: [0.1, 0, 0], max: [0.3, 0.2, 0.1]}}\n"
+    ));
+    assert!(
+        e.contains("fluid_blocks[2]") && e.contains("overlaps fluid_blocks[0]"),
+        "{e}"
+    );
+    // blocks that only touch are one body of water
+    let touching = Scene::from_yaml(&format!(
+        "{DOMAIN}params: {{particle_spacing: 0.05}}\nfluid_blocks:\n  - {{min: [0, 0, 0], max: [0.2, 0.2, 0.1]}}\n  - {{min: [0.2, 0, 0], max: [0.4, 0.2, 0.1]}}\n"
+    ))
+    .expect("touching blocks are valid");
+    assert_eq!(touching.positions.len(), 2 * 4 * 4 * 2);
+    let e = scene_err(&format!(
         "{DOMAIN}capacity: 10\nfluid_blocks:\n  - {{min: [0, 0, 0], max: [0.2, 0.2, 0.2]}}\n"
     ));
     assert!(

@@ -192,8 +192,8 @@ pub fn generate(seed: u64) -> StressCase {
             bmax[a] = bmin[a] + e as f64 * dp;
             cells *= e;
         }
-        // overlapping blocks would stack particles on the same lattice sites (the scene accepts
-        // them; that is no fluid state a solver can be asked to keep stable)
+        // overlapping blocks would stack particles on the same lattice sites (the scene rejects
+        // them)
         let overlaps = blocks.iter().any(|b: &FluidBlock| {
             (0..3).all(|a| bmin[a] < b.max[a] - 1e-9 && bmax[a] > b.min[a] + 1e-9)
         });
