@@ -77,8 +77,12 @@ t_first = decode(raw[0])["sim_time"]
 check(spin_until(node, lambda: decode(raw[-1])["sim_time"] > t_first, timeout=10), "sim time advances")
 sims = [decode(b)["sim_time"] for b in raw]
 check(all(b >= a for a, b in zip(sims, sims[1:])), "sim time never goes back")
-rtf = [decode(b)["realtime_factor"] for b in raw[-10:]]
-keeping = [decode(b)["keeping_up"] for b in raw[-10:]]
+# realtime_factor is that of the last completed frame: the samples sent before the first step
+# ended (the first DFSPH solve can take a second on a loaded 2-core box) have none to report
+stepped = lambda: [x for x in map(decode, raw) if x["steps"] > 0]
+check(spin_until(node, lambda: len(stepped()) >= 10, timeout=30), "10 samples after the first step")
+rtf = [x["realtime_factor"] for x in stepped()[-10:]]
+keeping = [x["keeping_up"] for x in stepped()[-10:]]
 print(f"INFO realtime_factor {rtf}, keeping_up {keeping}, step_time_ms {d['step_time_ms']:.2f}")
 check(all(k == (r >= 0.9 * d["time_scale"]) or not k for k, r in zip(keeping, rtf)),
       "keeping_up is only claimed when the achieved factor is near time_scale")
