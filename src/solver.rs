@@ -373,9 +373,9 @@ pub trait Backend: Send {
     fn describe(&self) -> String {
         self.name().to_string()
     }
-    /// A fresh backend of the same kind, on the same device, for new statics and particles
-    /// (what [`Simulation::reset`] needs when the spacing, and so the grid, changed), or why
-    /// it cannot be made (a lost GPU device, too little memory).
+    /// A fresh backend of the same kind, on the same device, for the scene's initial statics
+    /// and particles (what [`Simulation::reset`] needs), or why it cannot be made (a lost GPU
+    /// device, too little memory).
     fn remake(&self, statics: &Statics, p: &Particles) -> Result<Box<dyn Backend>, String>;
 }
 
