@@ -797,10 +797,14 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
         }
     }
     let snap = snapshots.borrow().clone();
-    let wall = started.elapsed().as_secs_f64().max(1e-9);
+    // The factor is over the span the simulated time belongs to: since the start of the solver
+    // loop or the last reset, as of the latest snapshot (paused time counts as wall time).
+    let wall = snap.wall_s.max(1e-9);
     log::info!(
-        "{fqn} shutting down after {frame} frames: {:.4} s simulated (since the start or the last \
-         reset) in {wall:.2} s, {:.4}x real time, {} steps, {} particles, last step {:.2} ms on {}",
+        "{fqn} shutting down after {frame} frames in {:.2} s: {:.4} s simulated in the last \
+         {wall:.2} s (since the start or the last reset), {:.4}x real time, {} steps, {} \
+         particles, last step {:.2} ms on {}",
+        started.elapsed().as_secs_f64(),
         snap.last.t,
         snap.last.t / wall,
         snap.last.steps,

@@ -61,6 +61,9 @@ pub struct Snapshot {
     pub viscosity: f64,
     /// Backend name.
     pub backend: &'static str,
+    /// Wall seconds since the solver loop started or the last reset went through (the span
+    /// over which `frame.t` was simulated).
+    pub wall_s: f64,
 }
 
 /// Pacing settings the node can change.
@@ -80,6 +83,8 @@ struct Loop {
     last: StepStats,
     realtime_factor: f64,
     keeping_up: bool,
+    /// When the loop started or the last reset went through.
+    since: Instant,
 }
 
 impl Loop {
@@ -96,6 +101,7 @@ impl Loop {
                 let r = self.sim.reset().map_err(|e| e.to_string()).map(|()| {
                     self.failure = None;
                     self.last = StepStats::default();
+                    self.since = Instant::now();
                     format!(
                         "reset after {} steps: {} particles back to the scene's {}",
                         before.0,
@@ -180,6 +186,7 @@ impl Loop {
             solver,
             viscosity,
             backend: self.sim.backend_name(),
+            wall_s: self.since.elapsed().as_secs_f64(),
         };
         self.tx.send_replace(Arc::new(snap));
     }
@@ -219,6 +226,7 @@ impl Loop {
     }
 
     fn run(&mut self) {
+        self.since = Instant::now();
         self.publish();
         let mut frame_start = Instant::now();
         loop {
@@ -315,6 +323,7 @@ impl SolverThread {
                     last: StepStats::default(),
                     realtime_factor: 0.0,
                     keeping_up: true,
+                    since: Instant::now(),
                 };
                 match rayon::ThreadPoolBuilder::new()
                     .num_threads(threads.max(1))
@@ -414,7 +423,9 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
             )])]))
             .expect("alive");
         wait_for(&mut rx, |s| s.viscosity == 1e-3);
-        // reset goes back to t = 0
+        // reset goes back to t = 0, and the wall span of the real-time factor restarts with it
+        let wall_before = rx.borrow().wall_s;
+        assert!(wall_before >= 0.2, "wall span before reset = {wall_before}");
         let r = ask(&t, Command::Reset);
         assert!(
             r.as_deref().is_ok_and(|m| m.starts_with("reset after")),
@@ -422,6 +433,11 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
         );
         let s = rx.borrow().clone();
         assert!(s.frame.t < 0.05, "t after reset = {}", s.frame.t);
+        assert!(
+            s.wall_s < wall_before,
+            "wall span after reset {} ≥ before {wall_before}",
+            s.wall_s
+        );
         t.stop();
     }
 }
