@@ -828,6 +828,12 @@ impl Simulation {
         dt.max(p.dt_min)
     }
 
+    /// The time step the next [`Simulation::step`] tries first (the adaptive rule with the
+    /// rollback factor in force); a rollback inside the step can still shorten it.
+    pub fn next_dt(&self) -> f64 {
+        (self.adaptive_dt() * self.dt_factor).max(self.params.dt_min * self.dt_factor)
+    }
+
     /// Advances one step. On NaN/Inf, restores the state from before the step, halves dt and
     /// retries; gives up (with an error, state restored) after repeated failures.
     pub fn step(&mut self) -> Result<StepStats, SolverError> {
@@ -836,7 +842,7 @@ impl Simulation {
         let saved_emitters = self.emitters.clone();
         let mut rollbacks = 0;
         loop {
-            let dt = (self.adaptive_dt() * self.dt_factor).max(self.params.dt_min * self.dt_factor);
+            let dt = self.next_dt();
             let rep = self.try_step(dt as f32);
             if let Some(e) = self.backend.take_error() {
                 return Err(SolverError::Backend(e));

@@ -550,3 +550,61 @@ fn reset_keeps_the_gpu_backend() {
     assert!(rel(c.rho, g.rho) < 1e-3, "mean density");
     assert!(rel(c.ke, g.ke) < 1e-2, "kinetic energy");
 }
+
+/// Largest position difference (m) between two frames over the particles (matched by id) that
+/// both hold.
+fn pos_diff(a: &Frame, b: &Frame) -> f64 {
+    let at: std::collections::HashMap<u32, Vec4> = (0..b.n).map(|i| (b.id[i], b.pos[i])).collect();
+    (0..a.n)
+        .filter_map(|i| {
+            at.get(&a.id[i])
+                .map(|q| (a.pos[i] - *q).truncate().length())
+        })
+        .map(f64::from)
+        .fold(0.0, f64::max)
+}
+
+/// A frame captured inside a step's submit (`request_frame`, what the node does before the step
+/// that ends a publish period) is the state after that step, the same as a separate readback;
+/// a capture that a later step made stale is not handed out.
+#[test]
+fn requested_frames_are_the_state_after_their_step() {
+    if ctx().is_none() {
+        return;
+    }
+    let make = || {
+        Simulation::try_with_backend(nozzle_scene(false), |s, p| {
+            make_backend(BackendChoice::Gpu, s, p)
+        })
+        .expect("gpu")
+    };
+    let (mut asked, mut plain) = (make(), make());
+    let mut prev = plain.frame().clone();
+    for step in 1..=12u64 {
+        // captures before steps 4 and 8 are read; the one of step 10 is stale by step 11
+        if matches!(step, 4 | 8 | 10) {
+            asked.request_frame();
+        }
+        asked.step().expect("step");
+        plain.step().expect("step");
+        let p = plain.frame().clone();
+        if matches!(step, 4 | 8 | 11 | 12) {
+            let a = asked.frame().clone();
+            assert_eq!(
+                (a.n, a.id.len()),
+                (p.n, p.id.len()),
+                "step {step}: particle counts"
+            );
+            let (same, moved) = (pos_diff(&a, &p), pos_diff(&p, &prev));
+            eprintln!("step {step}: {same:.3e} m from the same step, {moved:.3e} m moved in it");
+            assert!(moved > 0.0, "the fluid moves in step {step}");
+            assert!(
+                same <= 0.01 * moved,
+                "step {step}: the frame is {same:.3e} m from the state after the step, which \
+                 moved particles up to {moved:.3e} m"
+            );
+        }
+        prev = p;
+    }
+    assert!(asked.totals.emitted > 0, "the nozzle emitted");
+}

@@ -243,6 +243,15 @@ impl Loop {
                 let want = self.sim.params().time_scale * self.period.as_secs_f64();
                 let mut reached = false;
                 loop {
+                    // The step that will end the period captures its frame inside its own
+                    // submit (GPU), so publishing it costs no second round trip. A wrong guess
+                    // only costs a copy: `frame()` reads back afresh when the capture is stale.
+                    let step_wall = Duration::from_secs_f64(self.last.wall_ms.max(0.0) / 1e3);
+                    if self.sim.time() + self.sim.next_dt() >= t0 + want - 1e-12
+                        || Instant::now() + step_wall >= deadline
+                    {
+                        self.sim.request_frame();
+                    }
                     match self.sim.step() {
                         Ok(st) => self.last = st,
                         Err(e) => {
