@@ -219,6 +219,17 @@ impl GpuSolver {
     /// A GPU backend on `ctx` for the statics and initial particles: compiles every stage and
     /// allocates every buffer once.
     pub fn new(ctx: GpuContext, statics: &Statics, p: &Particles) -> GpuResult<Self> {
+        let pipes = Pipelines::new(&ctx)?;
+        Self::with_pipelines(ctx, pipes, statics, p)
+    }
+
+    /// Like [`GpuSolver::new`] with pipelines already compiled on `ctx`'s device (a reset).
+    fn with_pipelines(
+        ctx: GpuContext,
+        pipes: Pipelines,
+        statics: &Statics,
+        p: &Particles,
+    ) -> GpuResult<Self> {
         let capacity = u32::try_from(p.capacity)
             .map_err(|_| GpuError::Capacity(format!("capacity {}", p.capacity)))?;
         let cells = u32::try_from(statics.grid.num_cells())
@@ -236,7 +247,6 @@ impl GpuSolver {
             sinks: MAX_SINKS,
             uslot,
         };
-        let pipes = Pipelines::new(&ctx)?;
         let bufs = Buffers::new(&ctx, sizes)?;
         let mut groups = HashMap::new();
         for row in stages::TABLE {
@@ -1090,7 +1100,7 @@ impl Backend for GpuSolver {
         if let Some(e) = self.ctx.lost_reason() {
             return Err(format!("the device was lost: {e}"));
         }
-        GpuSolver::new(self.ctx.clone(), statics, p)
+        GpuSolver::with_pipelines(self.ctx.clone(), self.pipes.clone(), statics, p)
             .map(|g| Box::new(g) as Box<dyn Backend>)
             .map_err(|e| e.to_string())
     }

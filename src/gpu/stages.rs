@@ -136,7 +136,7 @@ pub fn row(key: &str) -> GpuResult<&'static Row> {
 }
 
 /// A compiled pipeline: its row, bind-group layout and pipeline.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Stage {
     /// The table row.
     pub row: &'static Row,
@@ -220,8 +220,9 @@ impl Stage {
     }
 }
 
-/// Every pipeline of the table, built once.
-#[derive(Debug)]
+/// Every pipeline of the table, built once. A clone shares the compiled pipelines (wgpu handles
+/// are reference counted), so a reset on the same device does not compile them again.
+#[derive(Debug, Clone)]
 pub struct Pipelines {
     /// By row key.
     pub by_key: HashMap<&'static str, Stage>,
