@@ -1229,6 +1229,25 @@ mod tests {
         );
     }
 
+    /// The parameter's choices and the typed backend choice the node converts them to are one
+    /// list: every choice converts, and the conversion knows nothing the parameter refuses.
+    #[test]
+    fn backend_choices_are_the_typed_choices() {
+        use crate::gpu::BackendChoice;
+        for c in BACKENDS {
+            assert!(c.parse::<BackendChoice>().is_ok(), "`{c}` does not convert");
+        }
+        for typed in [BackendChoice::Auto, BackendChoice::Gpu, BackendChoice::Cpu] {
+            assert!(
+                BACKENDS
+                    .iter()
+                    .any(|c| c.parse::<BackendChoice>().ok() == Some(typed)),
+                "{typed:?} has no parameter choice"
+            );
+        }
+        assert!("tpu".parse::<BackendChoice>().is_err());
+    }
+
     #[test]
     fn descriptors_carry_ranges() {
         let t = table();
