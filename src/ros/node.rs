@@ -801,9 +801,9 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
     // loop or the last reset, as of the latest snapshot (paused time counts as wall time).
     let wall = snap.wall_s.max(1e-9);
     log::info!(
-        "{fqn} shutting down after {frame} frames in {:.2} s: {:.4} s simulated in the last \
-         {wall:.2} s (since the start or the last reset), {:.4}x real time, {} steps, {} \
-         particles, last step {:.2} ms on {}",
+        "{fqn} shutting down after {frame} frames in {:.2} s: by the latest frame, {:.4} s \
+         simulated in {wall:.2} s since the start or the last reset, {:.4}x real time, {} steps, \
+         {} particles, last step {:.2} ms on {}",
         started.elapsed().as_secs_f64(),
         snap.last.t,
         snap.last.t / wall,
