@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# The GPU benchmarks of issue 5, run on the device machine in the repository root with
+# `carry: [".gl", ".bench"]` (made by .ci/device/prepare.sh). Results go under $OUT.
+#
+#   bash .ci/device/gpu.sh stress skip     # 200 stress cases (8 shards at once), both skip tables
+#   bash .ci/device/gpu.sh pareto node     # GPU pareto rows at a/dp 10, 20; a 15 s node run
+#
+# Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
+# seconds), and each writes its files as it finishes, so a run cut short keeps what it did.
+# Dry run here: OUT=/tmp/o SKIP_DEBS=1 STRESS_T=20 SKIP_T=20 PARETO_T=20 bash .ci/device/gpu.sh …
+set -u
+# SKIP_DEBS=1: a dry run on a machine that has its own loader (e.g. lavapipe here).
+if [ "${SKIP_DEBS:-0}" != 1 ]; then
+    for f in .gl/*.deb; do dpkg -x "$f" / >/dev/null 2>&1; done
+    ldconfig
+fi
+export WGPU_BACKEND=vulkan XDG_RUNTIME_DIR=/tmp/xdg
+mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
+B=.bench/sph_bench
+L=$OUT/log.txt
+t0=$(date +%s)
+stamp() { echo "[$(($(date +%s) - t0)) s] $*" | tee -a "$L"; }
+stamp "start $(date -u) at $(cat .bench/commit.txt 2>/dev/null)"
+nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/gpu.txt" 2>&1
+tee -a "$L" < "$OUT/gpu.txt"
+for part in "$@"; do
+    case $part in
+    stress)
+        # 8 shards of 25 cases (seeds 1..200): a shard cut short by its timeout loses only its own
+        for s in 1 26 51 76 101 126 151 176; do
+            (timeout "${STRESS_T:-120}" $B stress --backend gpu --cases 25 --seed $s --json \
+                > "$OUT/stress_gpu_$s.json" 2> "$OUT/stress_gpu_$s.err"
+             echo "rc=$?" >> "$OUT/stress_gpu_$s.err") &
+        done
+        wait
+        stamp "stress done"; tail -qn 2 "$OUT"/stress_gpu_*.err | tee -a "$L" ;;
+    skip)
+        timeout "${SKIP_T:-70}" $B scale --backend gpu --skip --sizes 1000000 --solver wcsph \
+            --steps 10 --rounds 15 --json > "$OUT/skip_gpu_wcsph.jsonl" 2> "$OUT/skip_gpu_wcsph.err"
+        stamp "skip wcsph rc=$?"
+        timeout "${SKIP_T:-70}" $B scale --backend gpu --skip --sizes 1000000 --solver dfsph \
+            --steps 5 --rounds 15 --json > "$OUT/skip_gpu_dfsph.jsonl" 2> "$OUT/skip_gpu_dfsph.err"
+        stamp "skip dfsph rc=$?" ;;
+    pareto)
+        timeout "${PARETO_T:-150}" $B pareto --backend gpu --resolutions 10,20 --json \
+            --out "$OUT/pareto" > "$OUT/pareto_gpu.jsonl" 2> "$OUT/pareto_gpu.err"
+        stamp "pareto rc=$?" ;;
+    node)
+        # DDS stays inside a private network namespace, on loopback only.
+        unshare -n bash -c 'ip link set lo up; ip link set lo multicast on;
+            ip route add 224.0.0.0/4 dev lo 2>/dev/null;
+            ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST timeout 40 .bench/sph_fluid_node --run-secs 15' \
+            > "$OUT/node_auto.log" 2>&1
+        stamp "node rc=$?"; tail -n 5 "$OUT/node_auto.log" | tee -a "$L" ;;
+    *) stamp "unknown part $part (want stress, skip, pareto, node)" ;;
+    esac
+done
+stamp end
