@@ -226,7 +226,6 @@ impl Loop {
     }
 
     fn run(&mut self) {
-        self.since = Instant::now();
         self.publish();
         let mut frame_start = Instant::now();
         loop {
