@@ -6,8 +6,10 @@ import json,sys,glob,os
 d=sys.argv[1]
 sh=[]
 for f in sorted(glob.glob(d+'/stress_gpu_*.json')):
-    if 'merged' in f or os.path.getsize(f)==0:
-        print('no summary in', f, '(timed out or failed: see the .err beside it)') if 'merged' not in f else None
+    if f.endswith('_merged.json'):
+        continue
+    if os.path.getsize(f)==0:
+        print('no summary in', f, '(timed out or failed: see the .err beside it)')
         continue
     sh.append(json.load(open(f)))
 if sh:
@@ -28,6 +30,6 @@ for f in sorted(glob.glob(d+'/skip_gpu_*.jsonl')):
     print('\n',f)
     print('| variant | particles | boundary | ms/step (median) | fastest … slowest round | vs | ratio (median) | ratio (fastest) | stages | dispatches |')
     print('|---|---|---|---|---|---|---|---|---|---|')
+    th=lambda x: f"{x:,}".replace(',', ' ')
     for r in rows:
-        th=lambda x: f"{x:,}".replace(',', ' ')
         print(f"| {r['variant']} | {th(r['particles'])} | {th(r['boundary'])} | {r['ms_per_step']:.3f} | {r['ms_min']:.3f} … {r['ms_max']:.3f} | {r['reference']} | {r['ratio']:.3f} | {r['ratio_min']:.3f} | {r['stages']} | {r['dispatches']} |")
