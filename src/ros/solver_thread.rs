@@ -240,13 +240,16 @@ impl Loop {
             } else {
                 let mut t0 = self.sim.time();
                 let want = self.sim.params().time_scale * self.period.as_secs_f64();
+                // One test for "the period's simulated time is reached", used both to guess
+                // before a step and to stop after it.
+                let ends_period = |t: f64, t0: f64| t - t0 >= want - 1e-12;
                 let mut reached = false;
                 loop {
                     // The step that will end the period captures its frame inside its own
                     // submit (GPU), so publishing it costs no second round trip. A wrong guess
                     // only costs a copy: `frame()` reads back afresh when the capture is stale.
                     let step_wall = Duration::from_secs_f64(self.last.wall_ms.max(0.0) / 1e3);
-                    if self.sim.time() + self.sim.next_dt() >= t0 + want - 1e-12
+                    if ends_period(self.sim.time() + self.sim.next_dt(), t0)
                         || Instant::now() + step_wall >= deadline
                     {
                         self.sim.request_frame();
@@ -269,7 +272,7 @@ impl Loop {
                         // A reset went through: pace from the new start.
                         t0 = self.sim.time();
                     }
-                    if self.sim.time() - t0 >= want - 1e-12 {
+                    if ends_period(self.sim.time(), t0) {
                         reached = true;
                         break;
                     }
