@@ -35,12 +35,14 @@ for part in "$@"; do
         wait
         stamp "stress done"; tail -qn 2 "$OUT"/stress_gpu_*.err | tee -a "$L" ;;
     skip)
-        timeout "${SKIP_T:-70}" $B scale --backend gpu --skip --sizes 1000000 --solver wcsph \
-            --steps 10 --rounds 15 --json > "$OUT/skip_gpu_wcsph.jsonl" 2> "$OUT/skip_gpu_wcsph.err"
-        stamp "skip wcsph rc=$?"
-        timeout "${SKIP_T:-70}" $B scale --backend gpu --skip --sizes 1000000 --solver dfsph \
-            --steps 5 --rounds 15 --json > "$OUT/skip_gpu_dfsph.jsonl" 2> "$OUT/skip_gpu_dfsph.err"
-        stamp "skip dfsph rc=$?" ;;
+        # solver:steps per round (a DFSPH step costs several WCSPH steps)
+        for run in wcsph:10 dfsph:5; do
+            solver=${run%%:*}
+            timeout "${SKIP_T:-70}" $B scale --backend gpu --skip --sizes 1000000 \
+                --solver "$solver" --steps "${run##*:}" --rounds 15 --json \
+                > "$OUT/skip_gpu_$solver.jsonl" 2> "$OUT/skip_gpu_$solver.err"
+            stamp "skip $solver rc=$?"
+        done ;;
     pareto)
         timeout "${PARETO_T:-150}" $B pareto --backend gpu --resolutions 10,20 --json \
             --out "$OUT/pareto" > "$OUT/pareto_gpu.jsonl" 2> "$OUT/pareto_gpu.err"
