@@ -805,8 +805,11 @@ impl Simulation {
         let mut dt = p.dt_max;
         match p.method() {
             Method::Seed => {
+                // The acoustic CFL of its linear state equation, over c + v like WCSPH's: with
+                // c alone, a nozzle near c (a low explicit stiffness) moved particles ~0.5 dp a
+                // step and packed them to 1.93 ρ0 (stress seed 1383; 1.36 ρ0 with v).
                 let c = self.seed_k.sqrt();
-                dt = dt.min(0.25 * h / c.max(1e-6));
+                dt = dt.min(0.25 * h / (c + v_max).max(1e-6));
             }
             m => {
                 if v_max > 0.0 {

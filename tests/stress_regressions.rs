@@ -94,9 +94,9 @@ fn ci_seeds_pass() {
 }
 
 /// Found by `sph_bench stress --cases 1000 --seed 1001` (2026-12-17): a 4.6 m/s nozzle in a
-/// small tank on the seed method, then a switch to WCSPH at step 67, reached 2.045 ρ0.
+/// small tank on the seed method, then a switch to WCSPH at step 67, reached 2.045 ρ0. The
+/// seed's time step now includes the flow speed (0.25 h / (√k + v_max)).
 #[test]
-#[ignore = "open: the seed method's time step ignores the flow speed (solver.rs adaptive_dt)"]
 fn seed_1383() {
     check(1383);
 }
