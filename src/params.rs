@@ -286,7 +286,7 @@ pub enum Method {
     Dfsph,
     /// Weakly compressible SPH with the Tait equation (Becker & Teschner 2007).
     Wcsph,
-    /// The 2016 seed's method (Müller 2003 kernels, linear EOS, fixed dt), kept as a baseline.
+    /// The 2016 seed's method (Müller 2003 kernels, linear EOS), kept as a baseline.
     Seed,
 }
 

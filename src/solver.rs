@@ -803,25 +803,26 @@ impl Simulation {
             }
         }
         let mut dt = p.dt_max;
-        match p.method() {
-            Method::Seed => {
-                // The acoustic CFL of its linear state equation, over c + v like WCSPH's: with
-                // c alone, a nozzle near c (a low explicit stiffness) moved particles ~0.5 dp a
-                // step and packed them to 1.93 ρ0 (stress seed 1383; 1.36 ρ0 with v).
-                let c = self.seed_k.sqrt();
-                dt = dt.min(0.25 * h / (c + v_max).max(1e-6));
-            }
-            m => {
-                if v_max > 0.0 {
-                    dt = dt.min(p.cfl * dp / v_max);
-                }
-                if m == Method::Wcsph {
-                    dt = dt.min(0.25 * h / (self.c0 + v_max));
-                    let a = (self.last_a_max as f64).max(p.gravity_vec().length() as f64);
-                    if a > 0.0 {
-                        dt = dt.min(0.25 * (h / a).sqrt());
-                    }
-                }
+        let method = p.method();
+        if method != Method::Seed && v_max > 0.0 {
+            dt = dt.min(p.cfl * dp / v_max);
+        }
+        // The acoustic CFL of the weakly compressible state equations, over c + v: WCSPH's Tait
+        // (c0) and the seed's linear one (√k). With √k alone, a nozzle near it (a low explicit
+        // stiffness) moved particles ~0.5 dp a step and packed them to 1.93 ρ0 (stress seed
+        // 1383; 1.36 ρ0 with v).
+        let sound = match method {
+            Method::Wcsph => Some(self.c0),
+            Method::Seed => Some(self.seed_k.sqrt()),
+            Method::Dfsph => None,
+        };
+        if let Some(c) = sound {
+            dt = dt.min(0.25 * h / (c + v_max).max(1e-6));
+        }
+        if method == Method::Wcsph {
+            let a = (self.last_a_max as f64).max(p.gravity_vec().length() as f64);
+            if a > 0.0 {
+                dt = dt.min(0.25 * (h / a).sqrt());
             }
         }
         let nu = self.effective_viscosity();
