@@ -1,6 +1,6 @@
 //! Runs a hydrostatic case for N steps on CPU and GPU and prints both statistics.
 use sph_fluid::Method;
-use sph_fluid::gpu::{BackendChoice, make_backend};
+use sph_fluid::choice::{BackendChoice, make_backend};
 use sph_fluid::solver::Simulation;
 use sph_fluid::validate::{CaseConfig, dam_break};
 

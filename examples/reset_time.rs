@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use sph_fluid::gpu::{BackendChoice, make_backend};
+use sph_fluid::choice::{BackendChoice, make_backend};
 use sph_fluid::scene::Scene;
 use sph_fluid::solver::Simulation;
 

@@ -25,6 +25,16 @@ impl CubicSpline {
         }
     }
 
+    /// The normalisation σ = 8/(π h³) (the GPU receives it in `GpuParams`).
+    pub fn sigma(&self) -> f32 {
+        self.sigma
+    }
+
+    /// 1/h.
+    pub fn inv_h(&self) -> f32 {
+        self.inv_h
+    }
+
     /// W(r).
     #[inline]
     pub fn w(&self, r: f32) -> f32 {
@@ -87,6 +97,11 @@ impl SeedKernels {
         }
     }
 
+    /// The constants (poly6, spiky, viscosity Laplacian) the GPU receives in `GpuParams`.
+    pub fn constants(&self) -> [f32; 3] {
+        [self.poly6, self.spiky, self.visc]
+    }
+
     /// Poly6 density kernel `315/(64π h⁹)(h² − r²)³`.
     #[inline]
     pub fn poly6(&self, r: f32) -> f32 {
@@ -114,6 +129,43 @@ impl SeedKernels {
             0.0
         } else {
             self.visc * (self.h - r)
+        }
+    }
+}
+
+/// Akinci et al. 2013's cohesion spline C(r) with support `h`.
+#[derive(Debug, Clone, Copy)]
+pub struct Cohesion {
+    /// Support radius.
+    pub h: f32,
+    /// 32/(π h⁹).
+    pub c: f32,
+    /// The offset h⁶/64 of the inner branch.
+    pub offset: f32,
+}
+
+impl Cohesion {
+    /// The spline with support radius `h`.
+    pub fn new(h: f32) -> Self {
+        Cohesion {
+            h,
+            c: 32.0 / (PI * h.powi(9)),
+            offset: h.powi(6) / 64.0,
+        }
+    }
+
+    /// C(r): c (h − r)³ r³ outside h/2, c (2 (h − r)³ r³ − h⁶/64) inside; 0 at r = 0 and beyond h.
+    #[inline]
+    pub fn c(&self, r: f32) -> f32 {
+        let h = self.h;
+        if r > h || r <= 0.0 {
+            return 0.0;
+        }
+        let t = (h - r) * (h - r) * (h - r) * r * r * r;
+        if 2.0 * r > h {
+            self.c * t
+        } else {
+            self.c * (2.0 * t - self.offset)
         }
     }
 }

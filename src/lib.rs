@@ -18,7 +18,9 @@
 //! divergence / pressure / pressure_accel / viscosity / surface_normal / surface_tension /
 //! seed_forces → integrate → emit → sink → check` (see [`solver::Features::stages`]).
 
+pub mod backend;
 pub mod bench;
+pub mod choice;
 pub mod cpu;
 pub mod emit;
 pub mod gpu;
@@ -26,9 +28,12 @@ pub mod grid;
 pub mod kernel;
 pub mod params;
 pub mod particles;
+pub mod physics;
+pub mod recipe;
 pub mod ros;
 pub mod scene;
 pub mod solver;
+pub mod uniforms;
 pub mod validate;
 
 pub use params::{FluidParams, Method, ParamError, ParamValue};

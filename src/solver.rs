@@ -5,199 +5,19 @@
 //! Reads: a [`Scene`] and parameter changes. Writes: the particle state (through the backend)
 //! and [`StepStats`].
 
+use crate::backend::{Backend, BackendReport, Frame, SolveSettings, Statics, StepInput};
 use crate::cpu::CpuSolver;
 use crate::emit::{Emitter, EmitterDef, SinkDef};
 use crate::grid::Grid;
 use crate::params::{FluidParams, Method, ParamError, ParamValue};
 use crate::particles::Particles;
-use crate::scene::{Obstacle, Scene};
-use bytemuck::{Pod, Zeroable};
-use glam::{Vec3, Vec4};
+use crate::physics::TAIT_GAMMA;
+use crate::recipe::{Features, Recipe, Solve, Stage};
+use crate::scene::Scene;
+use crate::uniforms::SimUniforms;
+use glam::Vec3;
 use serde::Serialize;
 use std::time::Instant;
-
-/// Tait exponent γ.
-pub const TAIT_GAMMA: f32 = 7.0;
-/// Viscosity regulariser η² = 0.01 h² (Morris 1997).
-pub const VISC_ETA2: f32 = 0.01;
-
-/// Per-step constants, laid out exactly like `struct SimUniforms` in `shaders/common.wgsl`.
-/// Every field is a 4-byte scalar; the struct is padded to a multiple of 16 bytes.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct SimUniforms {
-    /// Grid origin x (m).
-    pub origin_x: f32,
-    /// Grid origin y (m).
-    pub origin_y: f32,
-    /// Grid origin z (m).
-    pub origin_z: f32,
-    /// Grid cell size (= h) (m).
-    pub cell: f32,
-    /// Cells along x.
-    pub nx: u32,
-    /// Cells along y.
-    pub ny: u32,
-    /// Cells along z.
-    pub nz: u32,
-    /// Total cells.
-    pub n_cells: u32,
-    /// Domain min x.
-    pub dmin_x: f32,
-    /// Domain min y.
-    pub dmin_y: f32,
-    /// Domain min z.
-    pub dmin_z: f32,
-    /// Particle spacing dp.
-    pub dp: f32,
-    /// Domain max x.
-    pub dmax_x: f32,
-    /// Domain max y.
-    pub dmax_y: f32,
-    /// Domain max z.
-    pub dmax_z: f32,
-    /// Support radius h.
-    pub h: f32,
-    /// Gravity x.
-    pub g_x: f32,
-    /// Gravity y.
-    pub g_y: f32,
-    /// Gravity z.
-    pub g_z: f32,
-    /// Time step of this step (s).
-    pub dt: f32,
-    /// Active fluid particles.
-    pub n: u32,
-    /// Boundary particles.
-    pub n_boundary: u32,
-    /// Method: 0 dfsph, 1 wcsph, 2 seed.
-    pub method: u32,
-    /// Feature flags (`FLAG_*`).
-    pub flags: u32,
-    /// Fluid particle mass (kg).
-    pub mass: f32,
-    /// Rest density ρ0.
-    pub rho0: f32,
-    /// Kinematic viscosity ν.
-    pub viscosity: f32,
-    /// XSPH ε.
-    pub xsph: f32,
-    /// Surface tension γ.
-    pub surface_tension: f32,
-    /// Tait B = ρ0 c0²/γ (WCSPH) or seed stiffness k.
-    pub stiffness: f32,
-    /// Speed clamp (0 = off).
-    pub max_speed: f32,
-    /// Seed neighbour cap (0 = none).
-    pub seed_cap: u32,
-    /// Step index (seeds the seed method's random scan offset).
-    pub step: u32,
-    /// Padding.
-    pub _pad: u32,
-}
-
-/// `flags`: the viscosity/XSPH pass ran, so `accel` holds non-pressure accelerations.
-pub const FLAG_ACCEL: u32 = 1;
-/// `flags`: integrate adds `dt * (g + accel)` to the velocity.
-pub const FLAG_KICK: u32 = 2;
-/// `flags`: integrate moves positions by `dt * v` and applies the escape guard.
-pub const FLAG_DRIFT: u32 = 4;
-
-impl SimUniforms {
-    /// The grid described by these uniforms.
-    pub fn grid(&self) -> Grid {
-        Grid {
-            origin: Vec3::new(self.origin_x, self.origin_y, self.origin_z),
-            cell: self.cell,
-            dims: glam::UVec3::new(self.nx, self.ny, self.nz),
-        }
-    }
-    /// Gravity.
-    pub fn gravity(&self) -> Vec3 {
-        Vec3::new(self.g_x, self.g_y, self.g_z)
-    }
-    /// Domain min.
-    pub fn dmin(&self) -> Vec3 {
-        Vec3::new(self.dmin_x, self.dmin_y, self.dmin_z)
-    }
-    /// Domain max.
-    pub fn dmax(&self) -> Vec3 {
-        Vec3::new(self.dmax_x, self.dmax_y, self.dmax_z)
-    }
-}
-
-/// What a scene enables; the pipeline is assembled from it, and disabled features cost nothing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Features {
-    /// The method.
-    pub method: Method,
-    /// ν > 0 or ε > 0: the viscosity pass runs.
-    pub viscosity: bool,
-    /// γ > 0: the surface normal and tension passes run.
-    pub surface_tension: bool,
-    /// A nozzle layer is due this step (`Simulation::features` alone: any emitter exists).
-    pub emitters: bool,
-    /// Any sink exists.
-    pub sinks: bool,
-    /// Any obstacle exists (the escape guard also tests obstacles).
-    pub obstacles: bool,
-}
-
-impl Features {
-    /// The stages of one step, in order, with the solver loops unrolled to `div_iters` and
-    /// `dens_iters` iterations. This is the dispatch list both backends follow (the GPU counts
-    /// its dispatches against it).
-    pub fn stages(&self, div_iters: usize, dens_iters: usize) -> Vec<&'static str> {
-        let mut s = vec!["cell_id", "sort", "reorder", "cell_range", "density"];
-        match self.method {
-            Method::Dfsph => {
-                s.push("dfsph_alpha");
-                s.push("pressure_accel"); // divergence warm start
-                for _ in 0..div_iters {
-                    s.push("divergence");
-                    s.push("pressure_accel");
-                }
-            }
-            Method::Wcsph => s.push("pressure"),
-            Method::Seed => {}
-        }
-        if self.viscosity && self.method != Method::Seed {
-            s.push("viscosity");
-        }
-        if self.surface_tension {
-            s.push("surface_normal");
-            s.push("surface_tension");
-        }
-        match self.method {
-            Method::Dfsph => {
-                s.push("integrate"); // kick
-                s.push("pressure_accel"); // density warm start
-                for _ in 0..dens_iters {
-                    s.push("pressure");
-                    s.push("pressure_accel");
-                }
-                s.push("integrate"); // drift
-            }
-            Method::Wcsph => {
-                s.push("integrate"); // kick
-                s.push("pressure_accel");
-                s.push("integrate"); // drift
-            }
-            Method::Seed => {
-                s.push("seed_forces");
-                s.push("integrate"); // kick + drift
-            }
-        }
-        if self.emitters {
-            s.push("emit");
-        }
-        if self.sinks {
-            s.push("sink");
-        }
-        s.push("check");
-        s
-    }
-}
 
 /// Statistics of one step (also what the node publishes on `fluid/stats`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -256,142 +76,6 @@ pub enum SolverError {
     Backend(String),
 }
 
-/// Per-step report of a backend.
-#[derive(Debug, Clone, Default)]
-pub struct BackendReport {
-    /// Divergence iterations.
-    pub div_iters: u32,
-    /// Density iterations.
-    pub dens_iters: u32,
-    /// Density error (%).
-    pub dens_err: f64,
-    /// Divergence error (%).
-    pub div_err: f64,
-    /// Escape corrections.
-    pub escapes: u32,
-    /// Speed clamps.
-    pub clamps: u32,
-    /// Emitted.
-    pub emitted: u32,
-    /// Emitter candidates rejected.
-    pub emit_blocked: u32,
-    /// Sunk.
-    pub sunk: u32,
-    /// Max speed after the step.
-    pub v_max: f32,
-    /// Max |a| of the non-pressure + pressure acceleration (WCSPH dt rule).
-    pub a_max: f32,
-    /// False when NaN/Inf appeared.
-    pub finite: bool,
-}
-
-/// Solver-loop settings of one step.
-#[derive(Debug, Clone, Copy)]
-pub struct SolveSettings {
-    /// Density tolerance (fraction, not %).
-    pub density_tol: f32,
-    /// Divergence tolerance (fraction of ρ0 per dt).
-    pub divergence_tol: f32,
-    /// Minimum iterations.
-    pub min_iters: u32,
-    /// Maximum iterations.
-    pub max_iters: u32,
-}
-
-/// The latest state for publishing and measuring: positions, velocities and the scalar fields of
-/// the last step (GPU: filled by one readback, double-buffered so it never stalls a step).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Frame {
-    /// Active particles.
-    pub n: usize,
-    /// Positions (m), w = 0.
-    pub pos: Vec<Vec4>,
-    /// Velocities (m/s), w = 0.
-    pub vel: Vec<Vec4>,
-    /// Particle ids.
-    pub id: Vec<u32>,
-    /// Density of the last step (kg/m³), from the positions at its start.
-    pub density: Vec<f32>,
-    /// Pressure of the last step (Pa).
-    pub pressure: Vec<f32>,
-    /// Fluid neighbour count of the last step.
-    pub nbr: Vec<u32>,
-    /// Simulated time of the frame (s).
-    pub t: f64,
-    /// Steps taken when the frame was taken.
-    pub steps: u64,
-}
-
-/// A step backend: the CPU reference (`cpu/`) or the GPU (`gpu/`). It owns the particle state;
-/// [`Simulation`] owns everything else and calls it once per step.
-pub trait Backend: Send {
-    /// "cpu" or "gpu".
-    fn name(&self) -> &'static str;
-    /// One full step (the recipe of [`Features::stages`]).
-    fn step(
-        &mut self,
-        u: &SimUniforms,
-        f: &Features,
-        solve: &SolveSettings,
-        statics: &Statics,
-        sinks: &[SinkDef],
-        candidates: &[(Vec3, Vec3)],
-    ) -> BackendReport;
-    /// Active particles.
-    fn len(&self) -> usize;
-    /// Whether no particle is active.
-    fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// Keeps a copy of the persistent state (the rollback point of the NaN guard).
-    fn save(&mut self);
-    /// Returns to the state of the last [`Backend::save`].
-    fn restore_saved(&mut self);
-    /// Forgets the DFSPH warm start (after a solver switch).
-    fn clear_warm_start(&mut self);
-    /// Fills `out` with the latest state.
-    fn frame(&mut self, u: &SimUniforms, out: &mut Frame);
-    /// Replaces the persistent state.
-    fn load(&mut self, p: &Particles);
-    /// Asks for a frame of the state after the next step. The GPU copies it inside that step's
-    /// own submit into the free half of a double buffer, so the [`Backend::frame`] that follows
-    /// costs no extra GPU round trip and never stalls a step. The CPU ignores it.
-    fn request_frame(&mut self) {}
-    /// The error a failed step left behind (GPU: device loss, validation), if any; the step
-    /// that failed reported `finite = false`.
-    fn take_error(&mut self) -> Option<String> {
-        None
-    }
-    /// The statics changed (the boundary mass after a switch to or from the seed's kernel);
-    /// backends that keep a copy re-upload it. The CPU backend reads them every step.
-    fn update_statics(&mut self, _statics: &Statics) {}
-    /// Compute dispatches the last step recorded (GPU); `None` where there are none (CPU).
-    fn dispatch_count(&self) -> Option<usize> {
-        None
-    }
-    /// What runs the steps, for logs: `cpu`, or `gpu` with the adapter.
-    fn describe(&self) -> String {
-        self.name().to_string()
-    }
-    /// A fresh backend of the same kind, on the same device, for the scene's initial statics
-    /// and particles (what [`Simulation::reset`] needs), or why it cannot be made (a lost GPU
-    /// device, too little memory).
-    fn remake(&self, statics: &Statics, p: &Particles) -> Result<Box<dyn Backend>, String>;
-}
-
-/// Everything fixed for the lifetime of a scene that the backends need.
-#[derive(Debug, Clone)]
-pub struct Statics {
-    /// Grid.
-    pub grid: Grid,
-    /// Boundary particles sorted by cell, w = Ψ (kg).
-    pub boundary: Vec<Vec4>,
-    /// `cell_start` of the sorted boundary (n_cells + 1).
-    pub boundary_start: Vec<u32>,
-    /// Obstacles (escape guard).
-    pub obstacles: Vec<Obstacle>,
-}
-
 /// The simulation: parameters, emitters, sinks, time, rollback and a backend.
 pub struct Simulation {
     scene: Scene,
@@ -412,8 +96,8 @@ pub struct Simulation {
     seed_k: f64,
     /// [`Simulation::v_max_estimate`], re-derived with c0 whenever parameters or emitters change.
     v_est: f64,
-    /// The features of the last step (emitters: candidates were due).
-    last_features: Option<Features>,
+    /// The recipe of the last step (its emitters: candidates were due).
+    last_recipe: Option<Recipe>,
     /// DFSPH iterations (divergence, density) of the last step.
     last_iters: (u32, u32),
     /// Lifetime totals.
@@ -499,7 +183,7 @@ impl Simulation {
             c0: 0.0,
             seed_k: 0.0,
             v_est: 0.0,
-            last_features: None,
+            last_recipe: None,
             last_iters: (0, 0),
             scene,
             params,
@@ -712,14 +396,15 @@ impl Simulation {
         let scene = Scene::build(self.scene.file.clone(), Some(self.params.clone()))
             .map_err(|e| SolverError::Invalid(e.to_string()))?;
         let old = &self.backend;
-        let sim = Simulation::with_backend(scene, |s, p| match old.remake(s, &p) {
+        let sim = Simulation::with_backend(scene, |s, p| match old.remake(s, p) {
             Ok(b) => b,
             Err(e) => {
                 log::warn!(
-                    "reset: the {} backend could not be rebuilt ({e}); going on with the CPU backend",
-                    old.describe()
+                    "reset: the {} backend could not be rebuilt ({}); going on with the CPU backend",
+                    old.describe(),
+                    e.why
                 );
-                Box::new(CpuSolver::new(s, p))
+                Box::new(CpuSolver::new(s, e.particles))
             }
         });
         *self = sim;
@@ -937,16 +622,33 @@ impl Simulation {
         }
         // a paused, stopped or not yet started emitter costs nothing
         f.emitters = !candidates.is_empty();
-        self.last_features = Some(f);
-        self.backend
-            .step(&u, &f, &solve, &self.statics, &self.sinks, &candidates)
+        let recipe = f.recipe();
+        let rep = self.backend.step(&StepInput {
+            u: &u,
+            recipe: &recipe,
+            solve: &solve,
+            statics: &self.statics,
+            sinks: &self.sinks,
+            candidates: &candidates,
+        });
+        self.last_recipe = Some(recipe);
+        rep
     }
 
-    /// The stages the last step ran ([`Features::stages`] with its iteration counts; empty before
-    /// the first step).
-    pub fn last_stages(&self) -> Vec<&'static str> {
-        match self.last_features {
-            Some(f) => f.stages(self.last_iters.0 as usize, self.last_iters.1 as usize),
+    /// The recipe of the last step (`None` before the first step).
+    pub fn last_recipe(&self) -> Option<&Recipe> {
+        self.last_recipe.as_ref()
+    }
+
+    /// The stages the last step ran, its solve loops unrolled to their iteration counts
+    /// ([`Recipe::stages`]; empty before the first step).
+    pub fn last_stages(&self) -> Vec<Stage> {
+        let (div, dens) = self.last_iters;
+        match &self.last_recipe {
+            Some(r) => r.stages(|s| match s {
+                Solve::Divergence => div,
+                Solve::Density => dens,
+            }),
             None => Vec::new(),
         }
     }

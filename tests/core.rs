@@ -2,9 +2,12 @@
 //! scene/parameter errors, emitters, the pipeline assembly and the rollback guard.
 
 use glam::{Vec3, Vec4};
+use sph_fluid::backend::{Backend, BackendReport, Frame, Statics, StepInput, Unmade};
 use sph_fluid::cpu::common::{Set, neighbors};
 use sph_fluid::emit::EmitterDef;
 use sph_fluid::params::ParamError;
+use sph_fluid::particles::Particles;
+use sph_fluid::recipe::Stage;
 use sph_fluid::{FluidParams, ParamValue, Scene, SceneError, Simulation};
 
 fn tiny_dam() -> Scene {
@@ -39,13 +42,15 @@ fn sort_and_cell_ranges_match_brute_force_neighbours() {
             )
         })
         .collect();
-    let mut u = sph_fluid::cpu::grid_uniforms(&grid, n);
+    let mut u = sph_fluid::uniforms::grid_uniforms(&grid, n);
     u.h = 0.04;
     let mut cell = vec![0u32; n];
     cell_id::cell_id(&u, &pos, &mut cell);
-    let mut counts = vec![0u32; grid.num_cells() as usize + 1];
+    let mut start = vec![0u32; grid.num_cells() as usize + 1];
+    cell_range::cell_range(&u, &cell, &mut start);
+    let mut cursor = vec![0u32; start.len()];
     let mut order = vec![0u32; n];
-    sort::sort(&u, &cell, &mut counts, &mut order);
+    sort::sort(&u, &cell, &start, &mut cursor, &mut order);
     // stable: cells non-decreasing, ties in index order
     for k in 1..n {
         let (a, b) = (order[k - 1] as usize, order[k] as usize);
@@ -57,8 +62,6 @@ fn sort_and_cell_ranges_match_brute_force_neighbours() {
     let mut sorted = vec![Vec4::ZERO; n];
     reorder::gather(&u, &order, &pos, &mut sorted);
     let sorted_cells: Vec<u32> = order.iter().map(|&o| cell[o as usize]).collect();
-    let mut start = vec![0u32; grid.num_cells() as usize + 1];
-    cell_range::cell_range(&u, &sorted_cells, &mut start);
     for c in 0..grid.num_cells() as usize {
         let expected = sorted_cells.iter().filter(|&&x| (x as usize) == c).count() as u32;
         assert_eq!(start[c + 1] - start[c], expected, "cell {c}");
@@ -341,17 +344,17 @@ fn emitter_pauses_at_speed_zero_and_resumes() {
 fn sinks_remove_particles_and_the_pipeline_skips_disabled_features() {
     let mut sim = Simulation::new(tiny_dam());
     let minimal = sim.features();
-    let stages = minimal.stages(1, 1);
+    let stages = minimal.recipe().stages(|_| 1);
     for s in [
-        "viscosity",
-        "surface_normal",
-        "surface_tension",
-        "emit",
-        "sink",
-        "seed_forces",
+        Stage::Viscosity,
+        Stage::SurfaceNormal,
+        Stage::SurfaceTension,
+        Stage::Emit,
+        Stage::Sink,
+        Stage::SeedForces,
     ] {
         assert!(
-            !stages.contains(&s) || (s == "viscosity" && minimal.viscosity),
+            !stages.contains(&s) || (s == Stage::Viscosity && minimal.viscosity),
             "{s} in {stages:?}"
         );
     }
@@ -360,7 +363,8 @@ fn sinks_remove_particles_and_the_pipeline_skips_disabled_features() {
         ("artificial_viscosity".into(), ParamValue::Double(0.0)),
     ])
     .expect("params");
-    assert!(!sim.features().stages(1, 1).contains(&"viscosity"));
+    let stages = sim.features().recipe().stages(|_| 1);
+    assert!(!stages.contains(&Stage::Viscosity));
     sim.set_sink(sph_fluid::emit::SinkDef {
         name: "s".into(),
         min: [0.0; 3],
@@ -368,8 +372,8 @@ fn sinks_remove_particles_and_the_pipeline_skips_disabled_features() {
         enabled: true,
     })
     .expect("sink");
-    let full = sim.features().stages(1, 1);
-    assert!(full.contains(&"sink"));
+    let full = sim.features().recipe().stages(|_| 1);
+    assert!(full.contains(&Stage::Sink));
     let n0 = sim.len();
     sim.step().expect("step");
     assert!(sim.len() < n0, "the sink removed particles");
@@ -381,20 +385,12 @@ struct NanOnce {
     fired: bool,
 }
 
-impl sph_fluid::solver::Backend for NanOnce {
+impl Backend for NanOnce {
     fn name(&self) -> &'static str {
         "cpu"
     }
-    fn step(
-        &mut self,
-        u: &sph_fluid::solver::SimUniforms,
-        f: &sph_fluid::solver::Features,
-        solve: &sph_fluid::solver::SolveSettings,
-        statics: &sph_fluid::solver::Statics,
-        sinks: &[sph_fluid::emit::SinkDef],
-        candidates: &[(Vec3, Vec3)],
-    ) -> sph_fluid::solver::BackendReport {
-        let mut rep = self.inner.step(u, f, solve, statics, sinks, candidates);
+    fn step(&mut self, input: &StepInput<'_>) -> BackendReport {
+        let mut rep = self.inner.step(input);
         if !self.fired {
             self.fired = true;
             let mut p = self.inner.particles().clone();
@@ -416,19 +412,18 @@ impl sph_fluid::solver::Backend for NanOnce {
     fn clear_warm_start(&mut self) {
         self.inner.clear_warm_start()
     }
-    fn frame(&mut self, u: &sph_fluid::solver::SimUniforms, out: &mut sph_fluid::solver::Frame) {
+    fn frame(&mut self, u: &sph_fluid::uniforms::SimUniforms, out: &mut Frame) {
         self.inner.frame(u, out)
     }
-    fn load(&mut self, p: &sph_fluid::particles::Particles) {
+    fn load(&mut self, p: &Particles) {
         self.inner.load(p)
     }
-    fn remake(
-        &self,
-        _statics: &sph_fluid::solver::Statics,
-        _p: &sph_fluid::particles::Particles,
-    ) -> Result<Box<dyn sph_fluid::solver::Backend>, String> {
+    fn remake(&self, _statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Unmade> {
         // what a lost GPU device answers
-        Err("injected: the device was lost".into())
+        Err(Unmade {
+            why: "injected: the device was lost".into(),
+            particles: p,
+        })
     }
 }
 

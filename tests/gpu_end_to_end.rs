@@ -6,11 +6,15 @@ mod common;
 
 use common::{ctx, setup};
 use glam::{Vec3, Vec4};
+use sph_fluid::backend::{Backend, Frame, SolveSettings, StepInput};
+use sph_fluid::choice::{BackendChoice, make_backend};
 use sph_fluid::emit::{EmitterDef, SinkDef};
-use sph_fluid::gpu::{BackendChoice, GpuError, GpuSolver, make_backend};
+use sph_fluid::gpu::record::recorded_passes;
+use sph_fluid::gpu::{GpuError, GpuSolver};
 use sph_fluid::particles::Particles;
+use sph_fluid::recipe::{Pass, Solve, Stage};
 use sph_fluid::scene::{Domain, FluidBlock, Obstacle, Scene, SceneFile};
-use sph_fluid::solver::{Backend, Frame, Simulation, SolveSettings};
+use sph_fluid::solver::Simulation;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use sph_fluid::{Method, ParamValue};
 
@@ -360,62 +364,93 @@ fn emit_and_sink_match_cpu() {
     assert!(d < 1e-4, "positions differ by {d}");
 }
 
-#[test]
-fn dispatches_follow_the_features() {
-    let Some(c) = ctx() else { return };
+/// Runs one GPU step of a scene's recipe and checks the dispatches against the recipe: every
+/// dispatch belongs to a stage of the pass it was recorded for, and the passes follow the
+/// recipe's order with the GPU's iteration counts.
+fn check_dispatches(minimal: bool, cand: &[(Vec3, Vec3)]) -> Vec<(Pass, Stage)> {
+    let c = ctx().expect("GPU adapter");
     let solve = SolveSettings {
         density_tol: 5e-4,
         divergence_tol: 1e-3,
         min_iters: 2,
         max_iters: 100,
     };
-    let (sim, statics, p) = setup(nozzle_scene(true));
+    let (sim, statics, p) = setup(nozzle_scene(minimal));
     let mut gpu = GpuSolver::new(c, &statics, &p).expect("gpu");
-    let f = sim.features();
-    let u = sim.uniforms(1e-4);
-    gpu.step(&u, &f, &solve, &statics, &[], &[]);
-    let minimal: Vec<&str> = gpu.last_dispatches().to_vec();
-    eprintln!("minimal: {} dispatches {minimal:?}", minimal.len());
-    // cell_id, cell_range (scan: 3 for this grid), sort 2, reorder 2, density, integrate kick,
-    // pressure, wall_pressure, pressure_accel, reduce, control, integrate drift, check
-    let scan = minimal.iter().filter(|s| **s == "cell_range").count();
-    assert_eq!(minimal.len(), 15 + scan - 1);
-    for s in [
-        "viscosity",
-        "surface_normal",
-        "surface_tension",
-        "emit",
-        "sink",
-        "divergence",
-        "dfsph_alpha",
-    ] {
-        assert!(!minimal.contains(&s), "{s} dispatched in the minimal scene");
-    }
-    let Some(c) = ctx() else { return };
-    let (sim, statics, p) = setup(nozzle_scene(false));
-    let mut gpu = GpuSolver::new(c, &statics, &p).expect("gpu");
-    let f = sim.features();
-    let u = sim.uniforms(1e-3);
+    let mut f = sim.features();
+    f.emitters = !cand.is_empty();
+    let recipe = f.recipe();
+    let u = sim.uniforms(if minimal { 1e-4 } else { 1e-3 });
     let sinks = sim.sinks().to_vec();
-    let cand = vec![(Vec3::new(0.15, 0.05, 0.25), Vec3::new(0.0, 0.0, -1.0))];
-    gpu.step(&u, &f, &solve, &statics, &sinks, &cand);
-    let full: Vec<&str> = gpu.last_dispatches().to_vec();
-    eprintln!("full: {} dispatches", full.len());
-    for s in [
-        "viscosity",
-        "surface_normal",
-        "surface_tension",
-        "emit",
-        "sink",
-        "divergence",
-        "dfsph_alpha",
-        "control",
-    ] {
-        assert!(full.contains(&s), "{s} missing in the full scene");
+    gpu.step(&StepInput {
+        u: &u,
+        recipe: &recipe,
+        solve: &solve,
+        statics: &statics,
+        sinks: &sinks,
+        candidates: cand,
+    });
+    let trace = gpu.last_dispatches().to_vec();
+    for (pass, stage) in &trace {
+        assert!(
+            pass.stages().contains(stage),
+            "{stage} dispatched for {pass:?}, whose stages are {:?}",
+            pass.stages()
+        );
     }
-    // every CPU stage name of the recipe appears on the GPU
-    for s in f.stages(1, 1) {
-        assert!(full.contains(&s), "{s} of Features::stages not dispatched");
+    let mut passes: Vec<Pass> = trace.iter().map(|t| t.0).collect();
+    passes.dedup();
+    let [div, dens] = gpu.last_encoded();
+    let want = recorded_passes(&recipe, |s| match s {
+        Solve::Divergence => div,
+        Solve::Density => dens,
+    });
+    assert_eq!(
+        passes, want,
+        "the GPU recorded the recipe's passes in order"
+    );
+    let stages: Vec<Stage> = trace.iter().map(|t| t.1).collect();
+    for s in recipe.stages(|_| 1) {
+        assert!(stages.contains(&s), "{s} of the recipe not dispatched");
+    }
+    trace
+}
+
+#[test]
+fn dispatches_follow_the_recipe() {
+    if ctx().is_none() {
+        return;
+    }
+    // WCSPH without viscosity, surface tension, emitters or sinks
+    let minimal = check_dispatches(true, &[]);
+    eprintln!("minimal: {} dispatches {minimal:?}", minimal.len());
+    let stages: Vec<Stage> = minimal.iter().map(|t| t.1).collect();
+    for s in [
+        Stage::Viscosity,
+        Stage::SurfaceNormal,
+        Stage::SurfaceTension,
+        Stage::Emit,
+        Stage::Sink,
+        Stage::Divergence,
+        Stage::DfsphAlpha,
+    ] {
+        assert!(!stages.contains(&s), "{s} dispatched in the minimal scene");
+    }
+    let cand = [(Vec3::new(0.15, 0.05, 0.25), Vec3::new(0.0, 0.0, -1.0))];
+    let full = check_dispatches(false, &cand);
+    eprintln!("full: {} dispatches", full.len());
+    let stages: Vec<Stage> = full.iter().map(|t| t.1).collect();
+    for s in [
+        Stage::Viscosity,
+        Stage::SurfaceNormal,
+        Stage::SurfaceTension,
+        Stage::Emit,
+        Stage::Sink,
+        Stage::Divergence,
+        Stage::DfsphAlpha,
+        Stage::Control,
+    ] {
+        assert!(stages.contains(&s), "{s} missing in the full scene");
     }
 }
 
@@ -424,7 +459,7 @@ fn nan_state_is_detected_and_restored_on_the_device() {
     let Some(c) = ctx() else { return };
     let (sim, statics, p) = setup(nozzle_scene(true));
     let mut gpu = GpuSolver::new(c, &statics, &p).expect("gpu");
-    let f = sim.features();
+    let recipe = sim.features().recipe();
     let u = sim.uniforms(1e-4);
     let solve = SolveSettings {
         density_tol: 5e-4,
@@ -432,11 +467,19 @@ fn nan_state_is_detected_and_restored_on_the_device() {
         min_iters: 2,
         max_iters: 100,
     };
+    let input = StepInput {
+        u: &u,
+        recipe: &recipe,
+        solve: &solve,
+        statics: &statics,
+        sinks: &[],
+        candidates: &[],
+    };
     let mut bad: Particles = p.clone();
     bad.vel[3] = Vec4::new(f32::NAN, 0.0, 0.0, 0.0);
     gpu.load(&bad);
     gpu.save();
-    let r = gpu.step(&u, &f, &solve, &statics, &[], &[]);
+    let r = gpu.step(&input);
     assert!(!r.finite, "NaN must be reported");
     gpu.restore_saved();
     let mut fr = Frame::default();
@@ -447,7 +490,7 @@ fn nan_state_is_detected_and_restored_on_the_device() {
         "restored to the saved (pre-step) state"
     );
     gpu.load(&p);
-    let r = gpu.step(&u, &f, &solve, &statics, &[], &[]);
+    let r = gpu.step(&input);
     assert!(r.finite);
 }
 

@@ -5,7 +5,7 @@
 use sph_fluid::gpu::layout::{Control, GpuObstacle, GpuParams, ScanParams};
 use sph_fluid::gpu::stages::{Bind, TABLE};
 use sph_fluid::gpu::wgsl;
-use sph_fluid::solver::SimUniforms;
+use sph_fluid::uniforms::SimUniforms;
 
 #[test]
 fn every_stage_validates() {
@@ -156,18 +156,18 @@ fn obstacle_and_scan_layouts_match_wgsl() {
 fn stage_table_within_default_limits() {
     for r in TABLE {
         let storage = r.bindings.iter().filter(|b| b.1 != Bind::Uniform).count();
-        assert!(storage <= 8, "{} uses {storage} storage buffers", r.key);
+        assert!(storage <= 8, "{:?} uses {storage} storage buffers", r.key);
         let src = wgsl::file(r.file).expect("file");
         assert!(
             src.contains(&format!("fn {}(", r.entry)),
-            "{}: no entry {}",
+            "{:?}: no entry {}",
             r.key,
             r.entry
         );
         for (b, _, _) in r.bindings {
             assert!(
                 src.contains(&format!("@binding({b})")),
-                "{}: binding {b} not declared",
+                "{:?}: binding {b} not declared",
                 r.key
             );
         }

@@ -8,12 +8,13 @@ mod common;
 use common::{STAGE_REL_TOL, assert_close, ctx, setup, xyz};
 use glam::Vec4;
 use sph_fluid::Method;
+use sph_fluid::backend::{Backend, SolveSettings, Statics, StepInput};
 use sph_fluid::cpu::common::Set;
 use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
-use sph_fluid::solver::{
-    Backend, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms, SolveSettings, Statics,
-};
+use sph_fluid::gpu::stages::Pipe;
+use sph_fluid::physics;
+use sph_fluid::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
 use sph_fluid::validate::{CaseConfig, dam_break};
 
 struct Fx {
@@ -41,11 +42,18 @@ fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
         min_iters: 2,
         max_iters: 100,
     };
-    let f = sim.features();
+    let recipe = sim.features().recipe();
     for k in 0..15 {
         let mut uk = u;
         uk.step = k;
-        let r = cpu.step(&uk, &f, &solve, &statics, &[], &[]);
+        let r = cpu.step(&StepInput {
+            u: &uk,
+            recipe: &recipe,
+            solve: &solve,
+            statics: &statics,
+            sinks: &[],
+            candidates: &[],
+        });
         assert!(r.finite);
     }
     let gpu = GpuSolver::new(c, &statics, cpu.particles()).expect("GPU solver");
@@ -89,12 +97,17 @@ impl Fx {
     fn read_s(&self) -> Vec<[f32; 4]> {
         self.gpu.read("s", self.n).expect("GPU buffer I/O")
     }
-    fn run(&mut self, key: &'static str, threads: usize) {
+    fn run(&mut self, pipe: Pipe, threads: usize) {
         let u = self.u;
         let solve = self.solve;
         self.gpu
-            .run_stage(key, &u, &solve, threads as u32)
+            .run_stage(pipe, &u, &solve, threads as u32)
             .expect("GPU buffer I/O");
+    }
+    fn run_cell_range(&mut self) {
+        let u = self.u;
+        let solve = self.solve;
+        self.gpu.run_cell_range(&u, &solve).expect("GPU buffer I/O");
     }
 }
 
@@ -113,7 +126,7 @@ fn cell_id_matches_cpu() {
     fx.gpu
         .write("cell_start", &vec![0u32; fx.cpu.cell_start.len()])
         .expect("GPU buffer I/O");
-    fx.run("cell_id", n);
+    fx.run(Pipe::CellId, n);
     let mut cell = vec![0u32; n];
     cpu::cell_id::cell_id(&fx.u, &pos, &mut cell);
     assert_eq!(fx.gpu.read::<u32>("cell", n).expect("GPU buffer I/O"), cell);
@@ -124,8 +137,8 @@ fn cell_id_matches_cpu() {
     let mut want = vec![0u32; counts.len()];
     cell.iter().for_each(|&c| want[c as usize] += 1);
     assert_eq!(counts, want);
-    // cell_range: the scan of the counts is the CPU's cell_start of the sorted ids
-    fx.run("cell_range", 0);
+    // cell_range: the scan of the counts is the CPU's cell_start
+    fx.run_cell_range();
     fx.cpu.build_grid(&fx.u);
     assert_eq!(
         fx.gpu
@@ -156,12 +169,12 @@ fn sort_and_reorder_match_cpu() {
     fx.gpu
         .write("cell_start", &vec![0u32; fx.cpu.cell_start.len()])
         .expect("GPU buffer I/O");
-    fx.run("cell_id", n);
-    fx.run("cell_range", 0);
-    fx.run("sort.scatter", n);
-    fx.run("sort.rank", n);
-    fx.run("reorder.pv", n);
-    fx.run("reorder.iw", n);
+    fx.run(Pipe::CellId, n);
+    fx.run_cell_range();
+    fx.run(Pipe::SortScatter, n);
+    fx.run(Pipe::SortRank, n);
+    fx.run(Pipe::ReorderPv, n);
+    fx.run(Pipe::ReorderIw, n);
     fx.cpu.build_grid(&fx.u);
     // stable sort: the order is exactly the CPU's
     assert_eq!(
@@ -197,7 +210,7 @@ fn density_case(method: Method, cap: u32) {
         return;
     };
     fx.sorted();
-    fx.run("density", fx.n);
+    fx.run(Pipe::Density, fx.n);
     let s = fx.read_s();
     assert_close(
         &format!("density_{}_{cap}", method.name()),
@@ -226,7 +239,7 @@ fn dfsph_alpha_matches_cpu() {
     fx.sorted();
     let rho = fx.cpu.density.clone();
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-    fx.run("dfsph_alpha", fx.n);
+    fx.run(Pipe::DfsphAlpha, fx.n);
     let s = fx.read_s();
     let (bpos, bstart) = (&fx.statics.boundary, &fx.statics.boundary_start);
     let p = fx.cpu.particles();
@@ -246,7 +259,7 @@ fn dfsph_alpha_matches_cpu() {
     );
     assert_close("dfsph_alpha", &col(&s, 1), &alpha, STAGE_REL_TOL);
     let kv: Vec<f32> = (0..fx.n)
-        .map(|i| p.kappa_v[i] * cpu::DIVERGENCE_WARM_START)
+        .map(|i| p.kappa_v[i] * physics::DIVERGENCE_WARM_START)
         .collect();
     let w: Vec<[f32; 2]> = fx.gpu.read("warm", fx.n).expect("GPU buffer I/O");
     assert_close(
@@ -302,7 +315,7 @@ fn solve_case(density: bool) {
                 err: &mut err,
             },
         );
-        fx.run("pressure", n);
+        fx.run(Pipe::Pressure, n);
     } else {
         let nbr = fx.cpu.nbr.clone();
         cpu::divergence::divergence(
@@ -319,7 +332,7 @@ fn solve_case(density: bool) {
                 err: &mut err,
             },
         );
-        fx.run("divergence", n);
+        fx.run(Pipe::Divergence, n);
     }
     let s = fx.read_s();
     let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
@@ -362,10 +375,10 @@ fn pressure_matches_cpu() {
     let n = fx.n;
     let rho = fx.cpu.density.clone();
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-    fx.run("pressure", n);
+    fx.run(Pipe::Pressure, n);
     let s = fx.read_s();
     let pr: Vec<f32> = (0..n)
-        .map(|i| cpu::pressure::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
+        .map(|i| physics::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
         .collect();
     assert_close("pressure_wcsph", &col(&s, 2), &pr, STAGE_REL_TOL);
 }
@@ -381,7 +394,7 @@ fn wall_pressure_and_pressure_accel_match_cpu() {
     let n = fx.n;
     let rho = fx.cpu.density.clone();
     let pr: Vec<f32> = (0..n)
-        .map(|i| cpu::pressure::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
+        .map(|i| physics::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
         .collect();
     fx.write_s(|i| [rho[i], 0.0, pr[i], 0.0]);
     let (bpos, bstart) = (
@@ -400,14 +413,14 @@ fn wall_pressure_and_pressure_accel_match_cpu() {
     };
     let mut bpr = vec![0.0; fx.nb];
     cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &pr, &rho, true, &mut bpr);
-    fx.run("wall_pressure.pr", fx.nb);
+    fx.run(Pipe::WallPressurePr, fx.nb);
     let g: Vec<f32> = fx.gpu.read("bpr", fx.nb).expect("GPU buffer I/O");
     assert!(bpr.iter().any(|&x| x > 0.0), "walls must carry pressure");
     assert_close("wall_pressure_pr", &g, &bpr, STAGE_REL_TOL);
     let mut vel = p.vel.clone();
     let mut amag = vec![0.0; n];
     cpu::pressure_accel::pressure_accel(&fx.u, fluid, bnd, &pr, &bpr, &mut vel, &mut amag);
-    fx.run("pressure_accel", n);
+    fx.run(Pipe::PressureAccel, n);
     let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
     let dv_g: Vec<f32> = gv
         .iter()
@@ -455,9 +468,14 @@ fn wall_pressure_solves_match_cpu() {
         pos: &bpos,
         start: &bstart,
     };
-    for (key, kappa_v, gravity) in [
-        ("wall_pressure.kappa", false, true),
-        ("wall_pressure.kappa_v", true, false),
+    for (key, pipe, kappa_v, gravity) in [
+        ("wall_pressure.kappa", Pipe::WallPressureKappa, false, true),
+        (
+            "wall_pressure.kappa_v",
+            Pipe::WallPressureKappaV,
+            true,
+            false,
+        ),
     ] {
         let prt: Vec<f32> = (0..n)
             .map(|i| if kappa_v { p.kappa_v[i] } else { p.kappa[i] } / rho[i])
@@ -476,7 +494,7 @@ fn wall_pressure_solves_match_cpu() {
             .collect();
         let delta: Vec<f32> = next.iter().zip(&applied).map(|(a, b)| a - b).collect();
         fx.gpu.write("bapplied", &applied).expect("GPU buffer I/O");
-        fx.run(key, fx.nb);
+        fx.run(pipe, fx.nb);
         let tag = key.replace('.', "_");
         assert_close(
             &format!("{tag}_change"),
@@ -516,7 +534,7 @@ fn viscosity_and_surface_tension_match_cpu() {
     };
     let mut acc = vec![Vec4::ZERO; n];
     cpu::viscosity::viscosity(&fx.u, fluid, &p.vel, &rho, &mut acc);
-    fx.run("viscosity", n);
+    fx.run(Pipe::Viscosity, n);
     assert_close(
         "viscosity",
         &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
@@ -525,7 +543,7 @@ fn viscosity_and_surface_tension_match_cpu() {
     );
     let mut nrm = vec![Vec4::ZERO; n];
     cpu::surface_normal::surface_normal(&fx.u, fluid, &rho, &mut nrm);
-    fx.run("surface_normal", n);
+    fx.run(Pipe::SurfaceNormal, n);
     assert_close(
         "surface_normal",
         &xyz(&fx.gpu.read::<Vec4>("normal", n).expect("GPU buffer I/O")),
@@ -533,7 +551,7 @@ fn viscosity_and_surface_tension_match_cpu() {
         STAGE_REL_TOL,
     );
     cpu::surface_tension::surface_tension(&fx.u, fluid, &rho, &nrm, &mut acc, true);
-    fx.run("surface_tension.add", n);
+    fx.run(Pipe::SurfaceTensionAdd, n);
     assert_close(
         "surface_tension",
         &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
@@ -573,7 +591,7 @@ fn seed_forces_matches_cpu() {
             &rho,
             &mut acc,
         );
-        fx.run("seed_forces", n);
+        fx.run(Pipe::SeedForces, n);
         assert_close(
             &format!("seed_forces_{cap}"),
             &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
@@ -621,8 +639,8 @@ fn integrate_matches_cpu() {
         &mut pos,
         &mut flags,
     );
-    fx.run("integrate.kick", n);
-    fx.run("integrate.drift", n);
+    fx.run(Pipe::IntegrateKick, n);
+    fx.run(Pipe::IntegrateDrift, n);
     let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
     let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
     assert_close("integrate_pos", &xyz(&gp), &xyz(&pos[..n]), STAGE_REL_TOL);

@@ -10,7 +10,7 @@
 //! Reads: the validation cases. Writes: the three files.
 
 use super::{BenchError, plot_err};
-use crate::gpu::BackendChoice;
+use crate::choice::BackendChoice;
 use crate::params::{Method, ParamValue};
 use crate::scene::Scene;
 use crate::solver::Simulation;

@@ -6,8 +6,9 @@
 //! Reads: a [`Frame`] and the scene. Writes: a PNG file.
 
 use super::{BenchError, plot_err};
+use crate::backend::Frame;
 use crate::scene::{Obstacle, Scene};
-use crate::solver::{Frame, Simulation};
+use crate::solver::Simulation;
 use plotters::prelude::*;
 use std::sync::OnceLock;
 

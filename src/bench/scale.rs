@@ -3,12 +3,15 @@
 //! pass timestamps, DFSPH iterations, GPU bytes per particle and a DRAM-traffic estimate over a
 //! copy bandwidth measured in the same run. Reads nothing else; prints a table or JSON lines.
 
+use crate::backend::{Backend, SolveSettings, Statics, StepInput};
+use crate::choice::{BackendChoice, make_backend};
 use crate::cpu::CpuSolver;
-use crate::gpu::{AdapterPolicy, BackendChoice, GpuContext, GpuError, GpuSolver, make_backend};
+use crate::gpu::{AdapterPolicy, GpuContext, GpuError, GpuSolver};
 use crate::params::Method;
 use crate::particles::Particles;
+use crate::recipe::Features;
 use crate::scene::{Domain, FluidBlock, Scene, SceneFile};
-use crate::solver::{Backend, Features, Simulation, SolveSettings, Statics};
+use crate::solver::Simulation;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -190,6 +193,7 @@ pub fn run_size(
     let n = particles.n;
     let nb = statics.boundary.len();
     let f = sim.features();
+    let recipe = f.recipe();
     let solve = settings(&sim);
     let v_est = sim.scene().v_max_estimate(sim.params());
     let dt = sim
@@ -224,7 +228,14 @@ pub fn run_size(
                 _ => return Err("no backend".into()),
             };
             b.save();
-            let r = b.step(&u, &f, &solve, &statics, &[], &[]);
+            let r = b.step(&StepInput {
+                u: &u,
+                recipe: &recipe,
+                solve: &solve,
+                statics: &statics,
+                sinks: &[],
+                candidates: &[],
+            });
             if let Some(e) = b.take_error() {
                 return Err(e);
             }
@@ -285,7 +296,14 @@ pub fn run_size(
             let mut u = sim.uniforms(dt as f32);
             u.step = (warm + steps + k) as u32;
             g.save();
-            let r = g.step(&u, &f, &solve, &statics, &[], &[]);
+            let r = g.step(&StepInput {
+                u: &u,
+                recipe: &recipe,
+                solve: &solve,
+                statics: &statics,
+                sinks: &[],
+                candidates: &[],
+            });
             it2 += f64::from(r.div_iters + r.dens_iters);
         }
         let _ = it2;

@@ -16,8 +16,8 @@
 //! compute dispatches it recorded.
 
 use super::scale::{DP, scene_file};
+use crate::choice::{BackendChoice, make_backend};
 use crate::emit::{EmitterDef, SinkDef};
-use crate::gpu::{BackendChoice, make_backend};
 use crate::params::{Method, ParamValue};
 use crate::scene::{Obstacle, Scene};
 use crate::solver::Simulation;

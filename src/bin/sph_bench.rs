@@ -15,7 +15,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 use sph_fluid::bench::render::{self, ColorBy, RenderOptions};
 use sph_fluid::bench::{pareto, stress};
-use sph_fluid::gpu::BackendChoice;
+use sph_fluid::choice::BackendChoice;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use sph_fluid::{Method, Scene, Simulation};
 use std::time::Instant;
@@ -617,7 +617,7 @@ fn stress(cases: usize, seed: u64, backend: Backend, json: bool) -> Result<()> {
     };
     // a backend that cannot be built is a failure of the run, not a silent CPU fallback
     let make = move |scene: Scene| -> Simulation {
-        Simulation::try_with_backend(scene, |s, p| sph_fluid::gpu::make_backend(choice, s, p))
+        Simulation::try_with_backend(scene, |s, p| sph_fluid::choice::make_backend(choice, s, p))
             .unwrap_or_else(|e| panic!("backend {name}: {e}"))
     };
     let bar = indicatif::ProgressBar::new(cases as u64);

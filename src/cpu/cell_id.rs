@@ -1,7 +1,7 @@
 //! Stage `cell_id` (voxelize): the linear grid cell of every active particle.
 //! Mirrors `shaders/cell_id.wgsl`. Reads `pos`; writes `cell`.
 
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
 

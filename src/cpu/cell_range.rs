@@ -1,33 +1,24 @@
 //! Stage `cell_range` (the voxel index): `cell_start[c]` = first sorted slot of cell `c`, for
-//! every cell and one past the end, so cell `c` holds `cell_start[c]..cell_start[c+1]`.
-//! Mirrors `shaders/cell_range.wgsl` (one thread per cell, binary search in the sorted ids).
-//! Reads the sorted `cell`; writes `cell_start` (n_cells + 1 entries).
+//! every cell and one past the end, so after `sort` cell `c` holds `cell_start[c]..cell_start[c+1]`.
+//! Made before the sort, from the cell counts: a histogram of `cell`, then an exclusive scan.
+//! Mirrors `shaders/cell_range.wgsl` (the GPU counts in `cell_id` with atomics and scans here).
+//! Reads `cell` (unsorted); writes `cell_start` (n_cells + 1 entries).
 
-use crate::solver::SimUniforms;
-use rayon::prelude::*;
+use crate::uniforms::SimUniforms;
 
-/// Lower bound of `c` in the sorted `cell[..n]`.
-#[inline]
-pub fn lower_bound(cell: &[u32], c: u32) -> u32 {
-    let (mut lo, mut hi) = (0usize, cell.len());
-    while lo < hi {
-        let mid = (lo + hi) / 2;
-        if cell[mid] < c {
-            lo = mid + 1
-        } else {
-            hi = mid
-        }
-    }
-    lo as u32
-}
-
-/// Fills `cell_start[..=n_cells]` from the sorted cell ids.
+/// Fills `cell_start[..=n_cells]` from the cell ids of `cell[..n]`.
 pub fn cell_range(u: &SimUniforms, cell: &[u32], cell_start: &mut [u32]) {
     let n = u.n as usize;
     let nc = u.n_cells as usize;
-    let sorted = &cell[..n];
-    cell_start[..=nc]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(c, s)| *s = lower_bound(sorted, c as u32));
+    let start = &mut cell_start[..=nc];
+    start.fill(0);
+    for &c in &cell[..n] {
+        start[c as usize] += 1;
+    }
+    let mut acc = 0u32;
+    for s in start.iter_mut() {
+        let k = *s;
+        *s = acc;
+        acc += k;
+    }
 }

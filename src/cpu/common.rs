@@ -2,7 +2,7 @@
 //! the 9 contiguous cell ranges, and the seed's capped scan from a random offset.
 
 use crate::grid::Grid;
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::{UVec3, Vec3, Vec4};
 
 /// The sorted particle set of one kind (fluid or boundary) with its cell index.

@@ -4,7 +4,7 @@
 
 use super::common::{Set, neighbors, neighbors_capped};
 use crate::kernel::{CubicSpline, SeedKernels};
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use rayon::prelude::*;
 
 /// Computes density and neighbour counts for `i < u.n`.

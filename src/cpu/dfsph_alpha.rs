@@ -5,12 +5,9 @@
 
 use super::common::{Set, neighbors};
 use crate::kernel::CubicSpline;
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::Vec3;
 use rayon::prelude::*;
-
-/// Relative threshold on the denominator, against (m σ / h)² (σ = 8/(π h³)).
-pub const ALPHA_EPS: f32 = 1e-6;
 
 /// Computes α for `i < u.n`.
 pub fn dfsph_alpha(
@@ -24,8 +21,7 @@ pub fn dfsph_alpha(
     let n = u.n as usize;
     let (m, h) = (u.mass, u.h);
     let k = CubicSpline::new(h);
-    let scale = m * 8.0 / (std::f32::consts::PI * h * h * h * h);
-    let eps = ALPHA_EPS * scale * scale;
+    let eps = crate::physics::alpha_eps(m, h);
     alpha[..n].par_iter_mut().enumerate().for_each(|(i, a)| {
         let x = fluid.pos[i].truncate();
         let mut fluid_grad = Vec3::ZERO;

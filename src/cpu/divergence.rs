@@ -10,12 +10,10 @@
 
 use super::common::{Set, neighbors};
 use crate::kernel::CubicSpline;
-use crate::solver::SimUniforms;
+use crate::physics::{JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS};
+use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
-
-/// Neighbours (fluid + wall) below which a particle counts as free-surface for the divergence solve.
-pub const MIN_DIVERGENCE_NEIGHBORS: u32 = 20;
 
 /// Outputs of the stage.
 pub struct Out<'a> {
@@ -65,7 +63,7 @@ pub fn divergence(
                 drho = 0.0;
             }
             let old = *kv;
-            let new = (old + super::pressure::JACOBI_OMEGA * drho * alpha[i] / dt).max(0.0);
+            let new = (old + JACOBI_OMEGA * drho * alpha[i] / dt).max(0.0);
             *kv = new;
             *pr = (new - old) / density[i];
             *err = if old > 0.0 { drho.abs() } else { drho.max(0.0) } * dt * inv_rho0;

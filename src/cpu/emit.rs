@@ -1,18 +1,16 @@
 //! Stage `emit`: accepts the planned nozzle candidates that are clear and fit the capacity, and
 //! activates them. A candidate is clear when it lies inside the domain and outside obstacles (by
 //! dp/2), and no fluid particle (nor an earlier accepted candidate) is within
-//! [`CLEARANCE`]·dp. Mirrors `shaders/emit.wgsl`. Reads the fluid set (the grid of this step; the
+//! [`EMIT_CLEARANCE`]·dp. Mirrors `shaders/emit.wgsl`. Reads the fluid set (the grid of this step; the
 //! drift since is below a cell), candidates; writes the particle arrays and the active count.
 
 use super::common::{Set, neighbors};
 use super::integrate::inside_fluid_region;
 use crate::particles::Particles;
+use crate::physics::EMIT_CLEARANCE;
 use crate::scene::Obstacle;
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::Vec3;
-
-/// Minimum distance from an existing particle, in units of dp.
-pub const CLEARANCE: f32 = 0.7;
 
 /// Returns (accepted, rejected).
 pub fn emit(
@@ -24,7 +22,7 @@ pub fn emit(
 ) -> (u32, u32) {
     let g = u.grid();
     let n0 = p.n;
-    let clear = CLEARANCE * u.dp;
+    let clear = EMIT_CLEARANCE * u.dp;
     let mut accepted = Vec::new();
     let mut rejected = 0u32;
     {

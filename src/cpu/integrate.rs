@@ -6,7 +6,7 @@
 //! (bit 0: escape corrected, bit 1: speed clamped).
 
 use crate::scene::Obstacle;
-use crate::solver::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
+use crate::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 

@@ -1,5 +1,5 @@
-//! The CPU reference backend: one file per stage, each the twin of `shaders/<stage>.wgsl`, and the
-//! step recipe that calls them in the order of [`Features::stages`].
+//! The CPU reference backend: one file per stage, each the twin of `shaders/<stage>.wgsl`, and
+//! [`CpuSolver`], which interprets a step's [`Recipe`](crate::recipe::Recipe) pass by pass.
 //!
 //! Data-parallel with rayon; every stage writes per-particle outputs from fixed inputs and every
 //! reduction uses fixed chunks, so results do not depend on the thread count.
@@ -23,39 +23,14 @@ pub mod surface_tension;
 pub mod viscosity;
 pub mod wall_pressure;
 
-use crate::emit::SinkDef;
-use crate::params::Method;
+use crate::backend::{Backend, BackendReport, Frame, Statics, StepInput, Unmade};
 use crate::particles::Particles;
-use crate::solver::{
-    Backend, BackendReport, FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, Features, Frame, SimUniforms,
-    SolveSettings, Statics,
-};
+use crate::physics::DIVERGENCE_WARM_START;
+use crate::recipe::{Pass, Phase, Solve, Total};
+use crate::uniforms::{SimUniforms, grid_uniforms};
 use common::Set;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
-
-/// Warm-start weight of the divergence solve (the density solve warm-starts fully).
-pub const DIVERGENCE_WARM_START: f32 = 0.5;
-
-/// The two DFSPH solves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Solve {
-    /// The divergence solve (velocity divergence).
-    Divergence,
-    /// The density solve (predicted density).
-    Density,
-}
-
-/// Which total pressure field the walls extrapolate during a solve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Total {
-    /// DFSPH density solve: κ/ρ.
-    Kappa,
-    /// DFSPH divergence solve: κᵛ/ρ.
-    KappaV,
-    /// WCSPH: `pr` itself is the total p/ρ².
-    Pr,
-}
 
 /// The wall pressure of a solve: what has been applied so far and the next total.
 #[derive(Debug, Clone, Default)]
@@ -83,7 +58,7 @@ pub struct CpuSolver {
     pub cell: Vec<u32>,
     /// Sorted slot → previous index.
     pub order: Vec<u32>,
-    counts: Vec<u32>,
+    cursor: Vec<u32>,
     /// First sorted slot per cell (n_cells + 1).
     pub cell_start: Vec<u32>,
     /// Density ρ.
@@ -122,7 +97,7 @@ impl CpuSolver {
             p,
             cell: vec![0; cap],
             order: vec![0; cap],
-            counts: vec![0; nc + 1],
+            cursor: vec![0; nc + 1],
             cell_start: vec![0; nc + 1],
             density: vec![0.0; cap],
             nbr: vec![0; cap],
@@ -158,38 +133,238 @@ impl CpuSolver {
 
     /// The pressure (Pa) of particle `i` after the last step's solve.
     pub fn pressure(&self, u: &SimUniforms, i: usize) -> f32 {
-        let rho = self.density[i];
-        match u.method {
-            0 => self.p.kappa[i] * rho,
-            1 => pressure::tait(u, rho),
-            _ => seed_forces::seed_pressure(u, rho),
+        crate::physics::pressure(u, self.density[i], self.p.kappa[i])
+    }
+
+    /// Runs the neighbourhood stages: `cell_id → cell_range → sort → reorder`.
+    pub fn build_grid(&mut self, u: &SimUniforms) {
+        for pass in [Pass::CellId, Pass::CellRange, Pass::Sort, Pass::Reorder] {
+            self.grid_pass(u, pass);
         }
     }
 
-    /// Runs the neighbourhood stages: `cell_id → sort → reorder → cell_range`.
-    pub fn build_grid(&mut self, u: &SimUniforms) {
-        cell_id::cell_id(u, &self.p.pos, &mut self.cell);
-        sort::sort(u, &self.cell, &mut self.counts, &mut self.order);
-        reorder::reorder(
-            u,
-            &self.order,
-            reorder::Arrays {
-                pos: &mut self.p.pos,
-                vel: &mut self.p.vel,
-                id: &mut self.p.id,
-                kappa: &mut self.p.kappa,
-                kappa_v: &mut self.p.kappa_v,
-                cell: &mut self.cell,
-            },
-            &mut self.scratch,
-        );
-        cell_range::cell_range(u, &self.cell, &mut self.cell_start);
+    /// One neighbourhood pass (the others are no-ops here).
+    fn grid_pass(&mut self, u: &SimUniforms, pass: Pass) {
+        match pass {
+            Pass::CellId => cell_id::cell_id(u, &self.p.pos, &mut self.cell),
+            Pass::CellRange => cell_range::cell_range(u, &self.cell, &mut self.cell_start),
+            Pass::Sort => sort::sort(
+                u,
+                &self.cell,
+                &self.cell_start,
+                &mut self.cursor,
+                &mut self.order,
+            ),
+            Pass::Reorder => reorder::reorder(
+                u,
+                &self.order,
+                reorder::Arrays {
+                    pos: &mut self.p.pos,
+                    vel: &mut self.p.vel,
+                    id: &mut self.p.id,
+                    kappa: &mut self.p.kappa,
+                    kappa_v: &mut self.p.kappa_v,
+                    cell: &mut self.cell,
+                },
+                &mut self.scratch,
+            ),
+            _ => {}
+        }
     }
 
-    /// `wall_pressure` then `pressure_accel`: applies `pr` (a total or a Jacobi increment) to the
-    /// velocities, with the walls contributing the change of their extrapolated total pressure
-    /// since the last application in this solve.
-    fn apply(&mut self, u: &SimUniforms, bnd: Set<'_>, total: Total, gravity: bool) {
+    /// Runs `density` (after `build_grid`).
+    pub fn compute_density(&mut self, u: &SimUniforms, statics: &Statics) {
+        let fluid = Set {
+            pos: &self.p.pos,
+            start: &self.cell_start,
+        };
+        let bnd = Set {
+            pos: &statics.boundary,
+            start: &statics.boundary_start,
+        };
+        density::density(u, fluid, bnd, &self.p.id, &mut self.density, &mut self.nbr);
+    }
+
+    /// One full step: interprets `input.recipe` pass by pass.
+    pub fn step_impl(&mut self, input: &StepInput<'_>) -> BackendReport {
+        let mut u = *input.u;
+        u.n = self.p.n as u32;
+        let mut rep = BackendReport {
+            finite: true,
+            ..Default::default()
+        };
+        for pass in &input.recipe.passes {
+            self.run(&u, *pass, input, &mut rep);
+        }
+        rep
+    }
+
+    /// Runs one pass of the recipe.
+    pub fn run(
+        &mut self,
+        u: &SimUniforms,
+        pass: Pass,
+        input: &StepInput<'_>,
+        rep: &mut BackendReport,
+    ) {
+        let statics = input.statics;
+        let bnd = Set {
+            pos: &statics.boundary,
+            start: &statics.boundary_start,
+        };
+        let n = self.p.n;
+        let fluid = Set {
+            pos: &self.p.pos,
+            start: &self.cell_start,
+        };
+        match pass {
+            Pass::CellId | Pass::Sort | Pass::Reorder | Pass::CellRange => self.grid_pass(u, pass),
+            Pass::Density => self.compute_density(u, statics),
+            Pass::DfsphAlpha => {
+                dfsph_alpha::dfsph_alpha(u, fluid, bnd, &self.density, &mut self.alpha)
+            }
+            Pass::WarmStart(solve) => self.warm_start(solve),
+            Pass::ResetWalls => self.wall.begin(),
+            Pass::WallPressure(total) => self.wall_pressure(u, bnd, total),
+            Pass::PressureAccel => pressure_accel::pressure_accel(
+                u,
+                fluid,
+                bnd,
+                &self.pr,
+                &self.wall.next,
+                &mut self.p.vel,
+                &mut self.amag,
+            ),
+            Pass::Predict(Solve::Divergence) => divergence::divergence(
+                u,
+                fluid,
+                bnd,
+                &self.p.vel,
+                &self.density,
+                &self.alpha,
+                &self.nbr,
+                divergence::Out {
+                    kappa_v: &mut self.p.kappa_v,
+                    pr: &mut self.pr,
+                    err: &mut self.err,
+                },
+            ),
+            // the one `pressure` stage: a density-solve iteration (dfsph) or Tait (wcsph)
+            Pass::Predict(Solve::Density) | Pass::Tait => pressure::pressure(
+                u,
+                fluid,
+                bnd,
+                &self.p.vel,
+                &self.density,
+                &self.alpha,
+                pressure::Out {
+                    kappa: &mut self.p.kappa,
+                    pr: &mut self.pr,
+                    err: &mut self.err,
+                },
+            ),
+            Pass::Converged(solve) => {
+                let err = mean(&self.err, n);
+                match solve {
+                    Solve::Divergence => rep.div_err = err,
+                    Solve::Density => rep.dens_err = err,
+                }
+            }
+            Pass::Iterate { solve, body } => self.iterate(u, solve, body, input, rep),
+            Pass::Viscosity => {
+                viscosity::viscosity(u, fluid, &self.p.vel, &self.density, &mut self.accel)
+            }
+            Pass::SurfaceNormal => {
+                surface_normal::surface_normal(u, fluid, &self.density, &mut self.normal)
+            }
+            Pass::SurfaceTension { add } => surface_tension::surface_tension(
+                u,
+                fluid,
+                &self.density,
+                &self.normal,
+                &mut self.accel,
+                add,
+            ),
+            Pass::SeedForces => seed_forces::seed_forces(
+                u,
+                fluid,
+                bnd,
+                &self.p.id,
+                &self.p.vel,
+                &self.density,
+                &mut self.accel,
+            ),
+            Pass::Integrate(phase) => self.integrate(u, phase, statics, rep),
+            Pass::Excess => {
+                let (rho0, d) = (u.rho0, &self.density);
+                self.err[..n]
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(i, e)| *e = (d[i] - rho0).max(0.0) / rho0);
+                rep.dens_err = mean(&self.err, n);
+                if u.method == 1 {
+                    rep.a_max = common::max(&self.amag[..n]);
+                }
+            }
+            Pass::Emit => {
+                if !input.candidates.is_empty() {
+                    let (a, r) = emit::emit(
+                        u,
+                        &self.cell_start,
+                        &statics.obstacles,
+                        input.candidates,
+                        &mut self.p,
+                    );
+                    rep.emitted = a;
+                    rep.emit_blocked = r;
+                }
+            }
+            Pass::Sink => {
+                let mut su = *u;
+                su.n = self.p.n as u32;
+                sink::sink(&su, input.sinks, &self.p.pos, &mut self.remove);
+                rep.sunk = self.p.compact(&self.remove[..self.p.n]) as u32;
+            }
+            Pass::Check => {
+                let n = self.p.n;
+                let (finite, vmax) = self.p.pos[..n]
+                    .par_iter()
+                    .zip(&self.p.vel[..n])
+                    .map(|(x, v)| (x.is_finite() && v.is_finite(), v.truncate().length()))
+                    .reduce(|| (true, 0.0), |a, b| (a.0 && b.0, a.1.max(b.1)));
+                rep.finite = finite && vmax.is_finite();
+                rep.v_max = vmax;
+            }
+        }
+    }
+
+    /// A solve's warm start in `pr`: the last step's κᵛ, weighted, or κ, over ρ.
+    fn warm_start(&mut self, solve: Solve) {
+        let n = self.p.n;
+        let rho = &self.density;
+        match solve {
+            Solve::Divergence => self.p.kappa_v[..n]
+                .par_iter_mut()
+                .zip(self.pr[..n].par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (kv, pr))| {
+                    *kv *= DIVERGENCE_WARM_START;
+                    *pr = *kv / rho[i];
+                }),
+            Solve::Density => {
+                let kap = &self.p.kappa;
+                self.pr[..n]
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(i, pr)| *pr = kap[i] / rho[i]);
+            }
+        }
+    }
+
+    /// `wall_pressure`: the walls' new total pressure, extrapolated from the fluid's `total`, and
+    /// (in a solve) the change since the last application, left in `wall.next` for
+    /// `pressure_accel`. WCSPH's total is applied whole.
+    fn wall_pressure(&mut self, u: &SimUniforms, bnd: Set<'_>, total: Total) {
         let n = self.p.n;
         let (rho, kap, kapv, pr) = (&self.density, &self.p.kappa, &self.p.kappa_v, &self.pr);
         self.prt[..n].par_iter_mut().enumerate().for_each(|(i, t)| {
@@ -209,309 +384,84 @@ impl CpuSolver {
             bnd,
             &self.prt,
             &self.density,
-            gravity,
+            total.gravity(),
             &mut self.wall.next,
         );
-        let w = &mut self.wall;
-        w.applied
-            .par_iter_mut()
-            .zip(w.next.par_iter_mut())
-            .for_each(|(a, nx)| {
-                let delta = *nx - *a;
-                *a = *nx;
-                *nx = delta;
-            });
-        pressure_accel::pressure_accel(
-            u,
-            fluid,
-            bnd,
-            &self.pr,
-            &self.wall.next,
-            &mut self.p.vel,
-            &mut self.amag,
-        );
+        if total != Total::Pr {
+            let w = &mut self.wall;
+            w.applied
+                .par_iter_mut()
+                .zip(w.next.par_iter_mut())
+                .for_each(|(a, nx)| {
+                    let delta = *nx - *a;
+                    *a = *nx;
+                    *nx = delta;
+                });
+        }
     }
 
-    /// One DFSPH solve after its warm start has been put in `pr`: applies the warm start, then
-    /// alternates the predict stage (`divergence` or `pressure`) and `pressure_accel` until the mean
-    /// error is at most the tolerance after at least the minimum iterations, or the maximum is
-    /// reached. Returns the iterations and the final mean error.
-    fn jacobi(
+    /// A solve loop: runs `body` until its [`Pass::Converged`] finds the mean error at most the
+    /// tolerance after at least the minimum iterations, or the maximum is reached. An iteration
+    /// counts once its pressure has been applied.
+    fn iterate(
         &mut self,
         u: &SimUniforms,
-        bnd: Set<'_>,
-        which: Solve,
-        solve: &SolveSettings,
-    ) -> (u32, f64) {
-        let n = self.p.n;
-        let (total, gravity, tol) = match which {
-            Solve::Divergence => (Total::KappaV, false, solve.divergence_tol),
-            Solve::Density => (Total::Kappa, true, solve.density_tol),
-        };
-        self.wall.begin();
-        self.apply(u, bnd, total, gravity);
+        solve: Solve,
+        body: &[Pass],
+        input: &StepInput<'_>,
+        rep: &mut BackendReport,
+    ) {
+        let s = input.solve;
+        let tol = f64::from(match solve {
+            Solve::Divergence => s.divergence_tol,
+            Solve::Density => s.density_tol,
+        });
         let mut it = 0;
         loop {
-            self.predict(u, bnd, which);
-            let err = mean(&self.err, n);
-            if it >= solve.min_iters && err <= tol as f64 || it >= solve.max_iters {
-                return (it, err);
+            for &pass in body {
+                self.run(u, pass, input, rep);
+                if let Pass::Converged(_) = pass {
+                    let err = match solve {
+                        Solve::Divergence => rep.div_err,
+                        Solve::Density => rep.dens_err,
+                    };
+                    if it >= s.min_iters && err <= tol || it >= s.max_iters {
+                        match solve {
+                            Solve::Divergence => rep.div_iters = it,
+                            Solve::Density => rep.dens_iters = it,
+                        }
+                        return;
+                    }
+                }
             }
-            self.apply(u, bnd, total, gravity);
             it += 1;
         }
     }
 
-    /// The predict stage of a solve: `divergence`, or `pressure` (the density solve's iteration
-    /// for dfsph, the Tait equation for wcsph).
-    fn predict(&mut self, u: &SimUniforms, bnd: Set<'_>, which: Solve) {
-        let fluid = Set {
-            pos: &self.p.pos,
-            start: &self.cell_start,
-        };
-        match which {
-            Solve::Divergence => divergence::divergence(
-                u,
-                fluid,
-                bnd,
-                &self.p.vel,
-                &self.density,
-                &self.alpha,
-                &self.nbr,
-                divergence::Out {
-                    kappa_v: &mut self.p.kappa_v,
-                    pr: &mut self.pr,
-                    err: &mut self.err,
-                },
-            ),
-            Solve::Density => pressure::pressure(
-                u,
-                fluid,
-                bnd,
-                &self.p.vel,
-                &self.density,
-                &self.alpha,
-                pressure::Out {
-                    kappa: &mut self.p.kappa,
-                    pr: &mut self.pr,
-                    err: &mut self.err,
-                },
-            ),
-        }
-    }
-
-    /// Runs `density` (after `build_grid`).
-    pub fn compute_density(&mut self, u: &SimUniforms, statics: &Statics) {
-        let fluid = Set {
-            pos: &self.p.pos,
-            start: &self.cell_start,
-        };
-        let bnd = Set {
-            pos: &statics.boundary,
-            start: &statics.boundary_start,
-        };
-        density::density(u, fluid, bnd, &self.p.id, &mut self.density, &mut self.nbr);
-    }
-
-    /// One full step: the recipe of [`Features::stages`].
-    pub fn step_impl(
-        &mut self,
-        u0: &SimUniforms,
-        f: &Features,
-        solve: &SolveSettings,
-        statics: &Statics,
-        sinks: &[SinkDef],
-        candidates: &[(Vec3, Vec3)],
-    ) -> BackendReport {
-        let mut u = *u0;
-        u.n = self.p.n as u32;
-        self.build_grid(&u);
-        self.compute_density(&u, statics);
-        let bnd = Set {
-            pos: &statics.boundary,
-            start: &statics.boundary_start,
-        };
-        self.solve(&u, f, solve, statics, sinks, candidates, bnd)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn solve(
+    /// `integrate` in `phase`; a drift counts the escape-guard corrections and speed clamps.
+    fn integrate(
         &mut self,
         u: &SimUniforms,
-        f: &Features,
-        solve: &SolveSettings,
+        phase: Phase,
         statics: &Statics,
-        sinks: &[SinkDef],
-        candidates: &[(Vec3, Vec3)],
-        bnd: Set<'_>,
-    ) -> BackendReport {
-        let u = *u;
-        let n = self.p.n;
-        let mut rep = BackendReport {
-            finite: true,
-            ..Default::default()
-        };
-
-        if f.method == Method::Dfsph {
-            {
-                let fluid = Set {
-                    pos: &self.p.pos,
-                    start: &self.cell_start,
-                };
-                dfsph_alpha::dfsph_alpha(&u, fluid, bnd, &self.density, &mut self.alpha);
-            }
-            // divergence solve: warm start, then Jacobi iterations
-            let rho = &self.density;
-            self.p.kappa_v[..n]
-                .par_iter_mut()
-                .zip(self.pr[..n].par_iter_mut())
-                .enumerate()
-                .for_each(|(i, (kv, pr))| {
-                    *kv *= DIVERGENCE_WARM_START;
-                    *pr = *kv / rho[i];
-                });
-            let (it, err) = self.jacobi(&u, bnd, Solve::Divergence, solve);
-            rep.div_iters = it;
-            rep.div_err = err;
+        rep: &mut BackendReport,
+    ) {
+        let mut pu = *u;
+        pu.flags = phase.flags();
+        integrate::integrate(
+            &pu,
+            &statics.obstacles,
+            &self.accel,
+            &mut self.p.vel,
+            &mut self.p.pos,
+            &mut self.flags,
+        );
+        if phase.drifts() {
+            let n = self.p.n;
+            let count = |bit| self.flags[..n].iter().filter(|&&f| f & bit != 0).count() as u32;
+            rep.escapes = count(integrate::ESCAPED);
+            rep.clamps = count(integrate::CLAMPED);
         }
-
-        // non-pressure accelerations
-        let mut accel_flag = 0;
-        if f.viscosity && f.method != Method::Seed {
-            let fluid = Set {
-                pos: &self.p.pos,
-                start: &self.cell_start,
-            };
-            viscosity::viscosity(&u, fluid, &self.p.vel, &self.density, &mut self.accel);
-            accel_flag = FLAG_ACCEL;
-        }
-        if f.surface_tension {
-            let fluid = Set {
-                pos: &self.p.pos,
-                start: &self.cell_start,
-            };
-            surface_normal::surface_normal(&u, fluid, &self.density, &mut self.normal);
-            surface_tension::surface_tension(
-                &u,
-                fluid,
-                &self.density,
-                &self.normal,
-                &mut self.accel,
-                accel_flag != 0,
-            );
-            accel_flag = FLAG_ACCEL;
-        }
-
-        match f.method {
-            Method::Dfsph | Method::Wcsph => {
-                let mut ku = u;
-                ku.flags = FLAG_KICK | accel_flag;
-                integrate::integrate(
-                    &ku,
-                    &statics.obstacles,
-                    &self.accel,
-                    &mut self.p.vel,
-                    &mut self.p.pos,
-                    &mut self.flags,
-                );
-                self.wall.begin();
-                if f.method == Method::Dfsph {
-                    // density solve: full warm start from the last step's κ, then Jacobi iterations
-                    let (rho, kap) = (&self.density, &self.p.kappa);
-                    self.pr[..n]
-                        .par_iter_mut()
-                        .enumerate()
-                        .for_each(|(i, pr)| *pr = kap[i] / rho[i]);
-                    let (it, err) = self.jacobi(&u, bnd, Solve::Density, solve);
-                    rep.dens_iters = it;
-                    rep.dens_err = err;
-                } else {
-                    self.predict(&u, bnd, Solve::Density);
-                    rep.dens_err = mean(&self.err, n);
-                    self.apply(&u, bnd, Total::Pr, true);
-                    rep.a_max = common::max(&self.amag[..n]);
-                }
-                let mut du = u;
-                du.flags = FLAG_DRIFT;
-                integrate::integrate(
-                    &du,
-                    &statics.obstacles,
-                    &self.accel,
-                    &mut self.p.vel,
-                    &mut self.p.pos,
-                    &mut self.flags,
-                );
-            }
-            Method::Seed => {
-                let fluid = Set {
-                    pos: &self.p.pos,
-                    start: &self.cell_start,
-                };
-                seed_forces::seed_forces(
-                    &u,
-                    fluid,
-                    bnd,
-                    &self.p.id,
-                    &self.p.vel,
-                    &self.density,
-                    &mut self.accel,
-                );
-                let mut su = u;
-                su.flags = FLAG_KICK | FLAG_DRIFT | FLAG_ACCEL;
-                integrate::integrate(
-                    &su,
-                    &statics.obstacles,
-                    &self.accel,
-                    &mut self.p.vel,
-                    &mut self.p.pos,
-                    &mut self.flags,
-                );
-                let rho0 = u.rho0;
-                let d = &self.density;
-                self.err[..n]
-                    .par_iter_mut()
-                    .enumerate()
-                    .for_each(|(i, e)| *e = (d[i] - rho0).max(0.0) / rho0);
-                rep.dens_err = mean(&self.err, n);
-            }
-        }
-        rep.escapes = self.flags[..n]
-            .iter()
-            .filter(|&&f| f & integrate::ESCAPED != 0)
-            .count() as u32;
-        rep.clamps = self.flags[..n]
-            .iter()
-            .filter(|&&f| f & integrate::CLAMPED != 0)
-            .count() as u32;
-
-        if f.emitters && !candidates.is_empty() {
-            let (a, r) = emit::emit(
-                &u,
-                &self.cell_start,
-                &statics.obstacles,
-                candidates,
-                &mut self.p,
-            );
-            rep.emitted = a;
-            rep.emit_blocked = r;
-        }
-        if f.sinks {
-            let mut su = u;
-            su.n = self.p.n as u32;
-            sink::sink(&su, sinks, &self.p.pos, &mut self.remove);
-            rep.sunk = self.p.compact(&self.remove[..self.p.n]) as u32;
-        }
-
-        // check: NaN/Inf and the speed maximum
-        let n = self.p.n;
-        let (finite, vmax) = self.p.pos[..n]
-            .par_iter()
-            .zip(&self.p.vel[..n])
-            .map(|(x, v)| (x.is_finite() && v.is_finite(), v.truncate().length()))
-            .reduce(|| (true, 0.0), |a, b| (a.0 && b.0, a.1.max(b.1)));
-        rep.finite = finite && vmax.is_finite();
-        rep.v_max = vmax;
-        rep
     }
 }
 
@@ -531,51 +481,25 @@ pub fn sort_boundary(grid: &crate::grid::Grid, boundary: &[Vec3]) -> (Vec<Vec4>,
     let pos: Vec<Vec4> = boundary.iter().map(|p| p.extend(0.0)).collect();
     let mut cell = vec![0u32; nb];
     cell_id::cell_id(&u, &pos, &mut cell);
-    let mut counts = vec![0u32; nc + 1];
+    let mut start = vec![0u32; nc + 1];
+    cell_range::cell_range(&u, &cell, &mut start);
+    let mut cursor = vec![0u32; nc + 1];
     let mut order = vec![0u32; nb];
-    sort::sort(&u, &cell, &mut counts, &mut order);
+    sort::sort(&u, &cell, &start, &mut cursor, &mut order);
     let mut sorted = vec![Vec4::ZERO; nb];
     reorder::gather(&u, &order, &pos, &mut sorted);
-    let sorted_cells: Vec<u32> = order.iter().map(|&o| cell[o as usize]).collect();
-    let mut start = vec![0u32; nc + 1];
-    cell_range::cell_range(&u, &sorted_cells, &mut start);
     (sorted, start)
-}
-
-/// Uniforms carrying only the grid and a count (for the one-off boundary stages).
-pub fn grid_uniforms(g: &crate::grid::Grid, n: usize) -> SimUniforms {
-    let mut u: SimUniforms = bytemuck::Zeroable::zeroed();
-    u.origin_x = g.origin.x;
-    u.origin_y = g.origin.y;
-    u.origin_z = g.origin.z;
-    u.cell = g.cell;
-    u.nx = g.dims.x;
-    u.ny = g.dims.y;
-    u.nz = g.dims.z;
-    u.n_cells = g.num_cells() as u32;
-    u.n = n as u32;
-    u.n_boundary = n as u32;
-    u.h = g.cell;
-    u
 }
 
 impl Backend for CpuSolver {
     fn name(&self) -> &'static str {
         "cpu"
     }
-    fn remake(&self, statics: &Statics, p: &Particles) -> Result<Box<dyn Backend>, String> {
-        Ok(Box::new(CpuSolver::new(statics, p.clone())))
+    fn remake(&self, statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Unmade> {
+        Ok(Box::new(CpuSolver::new(statics, p)))
     }
-    fn step(
-        &mut self,
-        u: &SimUniforms,
-        f: &Features,
-        solve: &SolveSettings,
-        statics: &Statics,
-        sinks: &[SinkDef],
-        candidates: &[(Vec3, Vec3)],
-    ) -> BackendReport {
-        self.step_impl(u, f, solve, statics, sinks, candidates)
+    fn step(&mut self, input: &StepInput<'_>) -> BackendReport {
+        self.step_impl(input)
     }
     fn len(&self) -> usize {
         self.p.n

@@ -12,14 +12,10 @@
 
 use super::common::{Set, neighbors};
 use crate::kernel::CubicSpline;
-use crate::solver::{SimUniforms, TAIT_GAMMA};
+use crate::physics::JACOBI_OMEGA;
+use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
-
-/// Relaxation of the projected Jacobi updates of both DFSPH solves. With ω = 1 the unclamped
-/// iteration diverges in an odd-even mode on a hydrostatic column (measured: the maximum density
-/// error grows from 0.1 % to 1.3 % in 30 iterations); ω = 0.5 converges monotonically.
-pub const JACOBI_OMEGA: f32 = 0.5;
 
 /// Outputs of the stage.
 pub struct Out<'a> {
@@ -75,16 +71,9 @@ pub fn pressure(
                     (rho_star - rho0).max(0.0)
                 } / rho0;
             } else {
-                let p = tait(u, rho);
+                let p = crate::physics::tait(u, rho);
                 *pr = p / (rho * rho);
                 *err = (rho - rho0).max(0.0) / rho0;
             }
         });
-}
-
-/// The Tait equation with the p ≥ 0 clamp.
-#[inline]
-pub fn tait(u: &SimUniforms, rho: f32) -> f32 {
-    let ratio = (rho / u.rho0).max(1.0);
-    u.stiffness * (ratio.powf(TAIT_GAMMA) - 1.0)
 }

@@ -2,7 +2,7 @@
 //! ids, into sorted order. Mirrors `shaders/reorder.wgsl`. Reads `order` and the old arrays;
 //! writes the new arrays (the caller swaps them in).
 
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
 

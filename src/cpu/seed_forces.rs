@@ -5,15 +5,10 @@
 
 use super::common::{Set, neighbors, neighbors_capped};
 use crate::kernel::SeedKernels;
-use crate::solver::SimUniforms;
+use crate::physics::seed_pressure;
+use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
-
-/// The seed's linear equation of state, clamped at 0.
-#[inline]
-pub fn seed_pressure(u: &SimUniforms, rho: f32) -> f32 {
-    u.stiffness * (rho - u.rho0).max(0.0)
-}
 
 /// The stage for `i < u.n`.
 #[allow(clippy::too_many_arguments)]

@@ -2,7 +2,7 @@
 //! compacts the arrays (stable). Mirrors `shaders/sink.wgsl`. Reads `pos`, sinks; writes `remove`.
 
 use crate::emit::SinkDef;
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
 

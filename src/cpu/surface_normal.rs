@@ -4,7 +4,7 @@
 
 use super::common::{Set, neighbors};
 use crate::kernel::CubicSpline;
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 

@@ -4,25 +4,10 @@
 //! Reads the fluid set, `density`, `normal`; writes `accel` (adds when the viscosity pass ran).
 
 use super::common::{Set, neighbors};
-use crate::solver::SimUniforms;
+use crate::kernel::Cohesion;
+use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
-use std::f32::consts::PI;
-
-/// Akinci's cohesion spline C(r) with support h.
-#[inline]
-pub fn cohesion(r: f32, h: f32) -> f32 {
-    if r > h || r <= 0.0 {
-        return 0.0;
-    }
-    let c = 32.0 / (PI * h.powi(9));
-    let t = (h - r) * (h - r) * (h - r) * r * r * r;
-    if 2.0 * r > h {
-        c * t
-    } else {
-        c * (2.0 * t - h.powi(6) / 64.0)
-    }
-}
 
 /// The stage for `i < u.n`.
 pub fn surface_tension(
@@ -37,6 +22,7 @@ pub fn surface_tension(
     let n = u.n as usize;
     let (m, h) = (u.mass, u.h);
     let gamma = u.surface_tension;
+    let coh_k = Cohesion::new(h);
     accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
         let x = fluid.pos[i].truncate();
         let ni = normal[i].truncate();
@@ -46,7 +32,7 @@ pub fn surface_tension(
                 return;
             }
             let kij = 2.0 * u.rho0 / (density[i] + density[j]);
-            let coh = d * (-gamma * m * cohesion(r, h) / r);
+            let coh = d * (-gamma * m * coh_k.c(r) / r);
             let curv = (ni - normal[j].truncate()) * -gamma;
             a += (coh + curv) * kij;
         });

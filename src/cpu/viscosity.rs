@@ -5,7 +5,8 @@
 
 use super::common::{Set, neighbors};
 use crate::kernel::CubicSpline;
-use crate::solver::{SimUniforms, VISC_ETA2};
+use crate::physics::{c_visc, visc_eta2};
+use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
@@ -21,9 +22,9 @@ pub fn viscosity(
     let n = u.n as usize;
     let (m, h, dt) = (u.mass, u.h, u.dt);
     let k = CubicSpline::new(h);
-    let c_visc = 2.0 * (3.0 + 2.0) * u.viscosity;
+    let c_visc = c_visc(u.viscosity);
     let c_xsph = u.xsph / dt;
-    let eta2 = VISC_ETA2 * h * h;
+    let eta2 = visc_eta2(h);
     accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
         let x = fluid.pos[i].truncate();
         let vi = vel[i].truncate();

@@ -13,7 +13,7 @@
 
 use super::common::{Set, neighbors};
 use crate::kernel::CubicSpline;
-use crate::solver::SimUniforms;
+use crate::uniforms::SimUniforms;
 use glam::Vec3;
 use rayon::prelude::*;
 

@@ -164,7 +164,7 @@ impl Buffers {
         parity: usize,
         uslot: u64,
     ) -> GpuResult<wgpu::BindingResource<'_>> {
-        let usize_ = std::mem::size_of::<crate::solver::SimUniforms>() as u64;
+        let usize_ = std::mem::size_of::<crate::uniforms::SimUniforms>() as u64;
         let slot = match name {
             "u" => Some(0),
             "uk" => Some(1),

@@ -1,17 +1,18 @@
 //! `#[repr(C)]` Pod twins of the GPU-only structs in `shaders/common.wgsl` ([`GpuParams`],
-//! [`Control`], [`GpuObstacle`], [`ScanParams`]); `solver::SimUniforms` is the fourth shared
+//! [`Control`], [`GpuObstacle`], [`ScanParams`]); `uniforms::SimUniforms` is the fourth shared
 //! struct. `tests/gpu_layout.rs` compares their sizes and field offsets with naga's layout.
-//! Also builds them: [`GpuParams::new`] computes the kernel constants exactly as `kernel.rs` does.
+//! Also builds them: [`GpuParams::new`] takes the kernel constants from `kernel.rs` and the
+//! solver's from `physics.rs`, the code the CPU stages use, so both sides use the same bits.
 
-use crate::cpu::pressure::JACOBI_OMEGA;
-use crate::cpu::{
-    DIVERGENCE_WARM_START, dfsph_alpha::ALPHA_EPS, divergence::MIN_DIVERGENCE_NEIGHBORS,
-    emit::CLEARANCE,
+use crate::backend::SolveSettings;
+use crate::kernel::{Cohesion, CubicSpline, SeedKernels};
+use crate::physics::{
+    DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, alpha_eps,
+    c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
-use crate::solver::{SimUniforms, SolveSettings, VISC_ETA2};
+use crate::uniforms::SimUniforms;
 use bytemuck::{Pod, Zeroable};
-use std::f32::consts::PI;
 
 /// Twin of WGSL `GpuParams` (uniform): per-step constants the CPU derives once.
 #[repr(C)]
@@ -68,8 +69,8 @@ pub struct GpuParams {
 }
 
 impl GpuParams {
-    /// The constants of a step with uniforms `u`, computed with the same expressions as the CPU
-    /// stages (`kernel.rs`, `cpu/*.rs`), so both sides use the same bits.
+    /// The constants of a step with uniforms `u`, from the code the CPU stages use
+    /// (`kernel.rs`, `physics.rs`), so both sides use the same bits.
     pub fn new(
         u: &SimUniforms,
         solve: &SolveSettings,
@@ -77,10 +78,9 @@ impl GpuParams {
         counts: (u32, u32, u32),
     ) -> Self {
         let h = u.h;
-        let m = u.mass;
-        let h3 = h * h * h;
-        let h6 = h3 * h3;
-        let scale = m * 8.0 / (PI * h * h * h * h);
+        let cubic = CubicSpline::new(h);
+        let [poly6, spiky, visc_lap] = SeedKernels::new(h).constants();
+        let cohesion = Cohesion::new(h);
         GpuParams {
             n_candidates: counts.0,
             n_sinks: counts.1,
@@ -90,20 +90,20 @@ impl GpuParams {
             max_iters: solve.max_iters,
             density_tol: solve.density_tol,
             divergence_tol: solve.divergence_tol,
-            sigma: 8.0 / (PI * h * h * h),
-            inv_h: 1.0 / h,
-            poly6: 315.0 / (64.0 * PI * h6 * h3),
-            spiky: 45.0 / (PI * h6),
-            visc_lap: 45.0 / (PI * h6),
-            alpha_eps: ALPHA_EPS * scale * scale,
-            cohesion: 32.0 / (PI * h.powi(9)),
-            cohesion_off: h.powi(6) / 64.0,
+            sigma: cubic.sigma(),
+            inv_h: cubic.inv_h(),
+            poly6,
+            spiky,
+            visc_lap,
+            alpha_eps: alpha_eps(u.mass, h),
+            cohesion: cohesion.c,
+            cohesion_off: cohesion.offset,
             omega: JACOBI_OMEGA,
             div_warm: DIVERGENCE_WARM_START,
-            clearance: CLEARANCE * u.dp,
+            clearance: EMIT_CLEARANCE * u.dp,
             min_div_nbr: MIN_DIVERGENCE_NEIGHBORS,
-            eta2: VISC_ETA2 * h * h,
-            c_visc: 2.0 * (3.0 + 2.0) * u.viscosity,
+            eta2: visc_eta2(h),
+            c_visc: c_visc(u.viscosity),
             inv_rho0: 1.0 / u.rho0,
             _pad: 0,
         }

@@ -7,7 +7,7 @@ use super::buffers::range;
 use super::device::{GpuContext, dispatch_dims};
 use super::error::GpuResult;
 use super::layout::ScanParams;
-use super::stages::Pipelines;
+use super::stages::{Pipe, Pipelines};
 
 fn align_up(x: u64, a: u64) -> u64 {
     x.div_ceil(a) * a
@@ -67,7 +67,7 @@ impl ScanPlan {
             uslot * sizes.len() as u64,
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         )?;
-        let blocks = pipes.get("scan_blocks")?;
+        let blocks = pipes.get(Pipe::ScanBlocks);
         let mut levels = Vec::new();
         for (l, &s) in sizes.iter().enumerate() {
             let p = ScanParams {
@@ -119,8 +119,8 @@ impl ScanPlan {
 
     /// Record the scan into an open pass.
     pub fn encode(&self, pipes: &Pipelines, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
-        let blocks = pipes.get("scan_blocks")?;
-        let add = pipes.get("scan_add")?;
+        let blocks = pipes.get(Pipe::ScanBlocks);
+        let add = pipes.get(Pipe::ScanAdd);
         let groups = |n: u32| dispatch_dims(n.div_ceil(pipes.scan_block), pipes.max_groups_per_dim);
         for (n, bg) in &self.levels {
             let (x, y) = groups(*n);

@@ -7,12 +7,12 @@
 //! GPU constants, `pos vel id warm` the persistent arrays of the current parity and `pos~ vel~
 //! id~ warm~` the other buffer of each ping-pong pair; the rest are single buffers.
 
-use std::collections::HashMap;
 use std::num::NonZeroU64;
 
 use super::device::GpuContext;
 use super::error::{GpuError, GpuResult};
 use super::wgsl;
+use crate::recipe::Stage;
 
 /// How a binding is declared in WGSL.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,10 +28,10 @@ pub enum Bind {
 /// A row of the table: one pipeline.
 #[derive(Debug)]
 pub struct Row {
-    /// Unique key of the pipeline (`stage` or `stage.entry`).
-    pub key: &'static str,
-    /// The stage it belongs to (DESIGN.md vocabulary); label `sph.<stage>`, timing bucket.
-    pub stage: &'static str,
+    /// The pipeline.
+    pub key: Pipe,
+    /// The stage it belongs to (the recipe's vocabulary); label `sph.<stage>`, timer bucket.
+    pub stage: Stage,
     /// Shader file in `shaders/`.
     pub file: &'static str,
     /// Entry point.
@@ -44,75 +44,84 @@ pub struct Row {
 
 use Bind::{Read as R, ReadWrite as W, Uniform as U};
 
-macro_rules! row {
-    ($key:literal, $stage:literal, $file:literal, $entry:literal, $wg:literal, [$($b:literal $k:ident $r:literal),* $(,)?]) => {
-        Row { key: $key, stage: $stage, file: $file, entry: $entry, workgroup: $wg, bindings: &[$(($b, $k, $r)),*] }
+/// Declares [`Pipe`] and [`TABLE`] from one list of rows, so a pipeline is named once.
+macro_rules! pipes {
+    ($(row!($key:ident, $stage:ident, $file:literal, $entry:literal, $wg:literal, [$($b:literal $k:ident $r:literal),* $(,)?]),)*) => {
+        /// Every compute pipeline, by name; `TABLE[pipe as usize]` is its row.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Pipe {
+            $(#[doc = concat!("`", $file, "`, entry point `", $entry, "`.")] $key,)*
+        }
+
+        /// The table. Every pipeline stays within 8 storage buffers (checked by a test).
+        pub const TABLE: &[Row] = &[
+            $(Row { key: Pipe::$key, stage: Stage::$stage, file: $file, entry: $entry, workgroup: $wg, bindings: &[$(($b, $k, $r)),*] },)*
+        ];
     };
 }
 
-/// The table. Every pipeline stays within 8 storage buffers (checked by a test).
-pub const TABLE: &[Row] = &[
-    row!("cell_id", "cell_id", "cell_id.wgsl", "main", 256, [0 U "u", 2 R "pos", 3 W "cell", 4 W "slot", 5 W "cell_start"]),
-    row!("scan_blocks", "cell_range", "cell_range.wgsl", "scan_blocks", 256, [0 U "scan", 1 W "scan_data", 2 W "scan_sums"]),
-    row!("scan_add", "cell_range", "cell_range.wgsl", "add_block_sums", 256, [0 U "scan", 1 W "scan_data", 2 W "scan_sums"]),
-    row!("sort.scatter", "sort", "sort.wgsl", "scatter", 256, [0 U "u", 2 R "cell", 3 R "slot", 4 R "cell_start", 5 W "tmp"]),
-    row!("sort.rank", "sort", "sort.wgsl", "rank", 256, [0 U "u", 2 R "cell", 4 R "cell_start", 5 W "tmp", 6 W "order"]),
-    row!("reorder.pv", "reorder", "reorder.wgsl", "reorder_pv", 256, [0 U "u", 2 R "order", 3 R "pos", 4 R "vel", 5 W "pos~", 6 W "vel~"]),
-    row!("reorder.iw", "reorder", "reorder.wgsl", "reorder_iw", 256, [0 U "u", 2 R "order", 7 R "id", 8 R "warm", 9 W "id~", 10 W "warm~"]),
-    row!("density", "density", "density.wgsl", "main", 256,
+pipes! {
+    row!(CellId, CellId, "cell_id.wgsl", "main", 256, [0 U "u", 2 R "pos", 3 W "cell", 4 W "slot", 5 W "cell_start"]),
+    row!(ScanBlocks, CellRange, "cell_range.wgsl", "scan_blocks", 256, [0 U "scan", 1 W "scan_data", 2 W "scan_sums"]),
+    row!(ScanAdd, CellRange, "cell_range.wgsl", "add_block_sums", 256, [0 U "scan", 1 W "scan_data", 2 W "scan_sums"]),
+    row!(SortScatter, Sort, "sort.wgsl", "scatter", 256, [0 U "u", 2 R "cell", 3 R "slot", 4 R "cell_start", 5 W "tmp"]),
+    row!(SortRank, Sort, "sort.wgsl", "rank", 256, [0 U "u", 2 R "cell", 4 R "cell_start", 5 W "tmp", 6 W "order"]),
+    row!(ReorderPv, Reorder, "reorder.wgsl", "reorder_pv", 256, [0 U "u", 2 R "order", 3 R "pos", 4 R "vel", 5 W "pos~", 6 W "vel~"]),
+    row!(ReorderIw, Reorder, "reorder.wgsl", "reorder_iw", 256, [0 U "u", 2 R "order", 7 R "id", 8 R "warm", 9 W "id~", 10 W "warm~"]),
+    row!(Density, Density, "density.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "id", 7 W "s", 8 W "nbr"]),
-    row!("dfsph_alpha", "dfsph_alpha", "dfsph_alpha.wgsl", "main", 256,
+    row!(DfsphAlpha, DfsphAlpha, "dfsph_alpha.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 W "s", 7 W "warm"]),
-    row!("divergence", "divergence", "divergence.wgsl", "main", 256,
+    row!(Divergence, Divergence, "divergence.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "vel", 7 R "nbr", 8 W "s", 9 W "warm"]),
-    row!("pressure", "pressure", "pressure.wgsl", "main", 256,
+    row!(Pressure, Pressure, "pressure.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "vel", 8 W "s", 9 W "warm"]),
-    row!("wall_pressure.kappa", "wall_pressure", "wall_pressure.wgsl", "kappa", 256,
+    row!(WallPressureKappa, WallPressure, "wall_pressure.wgsl", "kappa", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "s", 6 W "bpr", 7 R "warm", 8 W "bapplied"]),
-    row!("wall_pressure.kappa_v", "wall_pressure", "wall_pressure.wgsl", "kappa_v", 256,
+    row!(WallPressureKappaV, WallPressure, "wall_pressure.wgsl", "kappa_v", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "s", 6 W "bpr", 7 R "warm", 8 W "bapplied"]),
-    row!("wall_pressure.pr", "wall_pressure", "wall_pressure.wgsl", "pr", 256,
+    row!(WallPressurePr, WallPressure, "wall_pressure.wgsl", "pr", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "s", 6 W "bpr", 7 R "warm", 8 W "bapplied"]),
-    row!("pressure_accel", "pressure_accel", "pressure_accel.wgsl", "main", 256,
+    row!(PressureAccel, PressureAccel, "pressure_accel.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "s", 7 R "bpr", 8 W "vel", 9 W "amag"]),
-    row!("viscosity", "viscosity", "viscosity.wgsl", "main", 256,
+    row!(Viscosity, Viscosity, "viscosity.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "vel", 5 R "s", 6 W "accel"]),
-    row!("surface_normal", "surface_normal", "surface_normal.wgsl", "main", 256,
+    row!(SurfaceNormal, SurfaceNormal, "surface_normal.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 5 R "s", 6 W "normal"]),
-    row!("surface_tension.set", "surface_tension", "surface_tension.wgsl", "set_accel", 256,
+    row!(SurfaceTensionSet, SurfaceTension, "surface_tension.wgsl", "set_accel", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 5 R "s", 6 R "normal", 7 W "accel"]),
-    row!("surface_tension.add", "surface_tension", "surface_tension.wgsl", "add_accel", 256,
+    row!(SurfaceTensionAdd, SurfaceTension, "surface_tension.wgsl", "add_accel", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 5 R "s", 6 R "normal", 7 W "accel"]),
-    row!("seed_forces", "seed_forces", "seed_forces.wgsl", "main", 256,
+    row!(SeedForces, SeedForces, "seed_forces.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 6 R "id", 7 R "vel", 8 R "s", 9 W "accel"]),
-    row!("integrate.kick", "integrate", "integrate.wgsl", "main", 256,
+    row!(IntegrateKick, Integrate, "integrate.wgsl", "main", 256,
         [0 U "uk", 1 U "g", 2 R "obstacles", 3 R "accel", 4 R "warm", 5 W "vel", 6 W "pos", 7 W "flags", 8 W "s", 9 W "ctrl"]),
-    row!("integrate.drift", "integrate", "integrate.wgsl", "main", 256,
+    row!(IntegrateDrift, Integrate, "integrate.wgsl", "main", 256,
         [0 U "ud", 1 U "g", 2 R "obstacles", 3 R "accel", 4 R "warm", 5 W "vel", 6 W "pos", 7 W "flags", 8 W "s", 9 W "ctrl"]),
-    row!("integrate.seed", "integrate", "integrate.wgsl", "main", 256,
+    row!(IntegrateSeed, Integrate, "integrate.wgsl", "main", 256,
         [0 U "ukd", 1 U "g", 2 R "obstacles", 3 R "accel", 4 R "warm", 5 W "vel", 6 W "pos", 7 W "flags", 8 W "s", 9 W "ctrl"]),
-    row!("reduce.err", "reduce", "reduce.wgsl", "sum_err", 256, [0 U "u", 2 R "s", 4 W "partials"]),
-    row!("reduce.excess", "reduce", "reduce.wgsl", "sum_excess", 256, [0 U "u", 2 R "s", 3 R "amag", 4 W "partials", 5 W "ctrl"]),
-    row!("control.init", "control", "control.wgsl", "solve_init", 1, [0 U "u", 3 W "ctrl", 4 W "args"]),
-    row!("control.div", "control", "control.wgsl", "check_div", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
-    row!("control.dens", "control", "control.wgsl", "check_dens", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
-    row!("control.finish", "control", "control.wgsl", "finish_err", 256, [0 U "u", 2 R "partials", 3 W "ctrl"]),
-    row!("check", "check", "check.wgsl", "main", 256, [0 U "u", 2 R "pos", 3 R "vel", 4 W "ctrl"]),
-    row!("emit.test", "emit", "emit.wgsl", "test", 256,
+    row!(ReduceErr, Reduce, "reduce.wgsl", "sum_err", 256, [0 U "u", 2 R "s", 4 W "partials"]),
+    row!(ReduceExcess, Reduce, "reduce.wgsl", "sum_excess", 256, [0 U "u", 2 R "s", 3 R "amag", 4 W "partials", 5 W "ctrl"]),
+    row!(ControlInit, Control, "control.wgsl", "solve_init", 1, [0 U "u", 3 W "ctrl", 4 W "args"]),
+    row!(ControlDiv, Control, "control.wgsl", "check_div", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
+    row!(ControlDens, Control, "control.wgsl", "check_dens", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
+    row!(ControlFinish, Control, "control.wgsl", "finish_err", 256, [0 U "u", 2 R "partials", 3 W "ctrl"]),
+    row!(Check, Check, "check.wgsl", "main", 256, [0 U "u", 2 R "pos", 3 R "vel", 4 W "ctrl"]),
+    row!(EmitTest, Emit, "emit.wgsl", "test", 256,
         [0 U "u", 1 U "g", 2 R "cand", 3 R "cell_start", 4 R "obstacles", 5 W "cand_ok", 6 W "pos"]),
-    row!("emit.commit", "emit", "emit.wgsl", "commit", 1,
+    row!(EmitCommit, Emit, "emit.wgsl", "commit", 1,
         [1 U "g", 2 R "cand", 5 W "cand_ok", 6 W "pos", 7 W "vel", 8 W "id", 9 W "warm", 10 W "ctrl"]),
-    row!("sink.flag", "sink", "sink.wgsl", "flag", 256, [1 U "g", 2 R "sinks", 3 R "pos", 7 W "keep", 8 W "ctrl"]),
-    row!("sink.move_pv", "sink", "sink.wgsl", "move_pv", 256, [3 R "pos", 4 R "vel", 5 W "pos~", 6 W "vel~", 7 W "keep", 8 W "ctrl"]),
-    row!("sink.move_iw", "sink", "sink.wgsl", "move_iw", 256, [7 W "keep", 8 W "ctrl", 9 R "id", 10 R "warm", 11 W "id~", 12 W "warm~"]),
-    row!("sink.finish", "sink", "sink.wgsl", "finish", 1, [7 W "keep", 8 W "ctrl"]),
-];
+    row!(SinkFlag, Sink, "sink.wgsl", "flag", 256, [1 U "g", 2 R "sinks", 3 R "pos", 7 W "keep", 8 W "ctrl"]),
+    row!(SinkMovePv, Sink, "sink.wgsl", "move_pv", 256, [3 R "pos", 4 R "vel", 5 W "pos~", 6 W "vel~", 7 W "keep", 8 W "ctrl"]),
+    row!(SinkMoveIw, Sink, "sink.wgsl", "move_iw", 256, [7 W "keep", 8 W "ctrl", 9 R "id", 10 R "warm", 11 W "id~", 12 W "warm~"]),
+    row!(SinkFinish, Sink, "sink.wgsl", "finish", 1, [7 W "keep", 8 W "ctrl"]),
+}
 
 /// Smallest size one binding of resource `name` may have (one element, or the whole struct).
 pub fn min_size(name: &str) -> u64 {
     let base = name.trim_end_matches('~');
     match base {
-        "u" | "uk" | "ud" | "ukd" => std::mem::size_of::<crate::solver::SimUniforms>() as u64,
+        "u" | "uk" | "ud" | "ukd" => std::mem::size_of::<crate::uniforms::SimUniforms>() as u64,
         "g" => std::mem::size_of::<super::layout::GpuParams>() as u64,
         "scan" => std::mem::size_of::<super::layout::ScanParams>() as u64,
         "ctrl" => std::mem::size_of::<super::layout::Control>() as u64,
@@ -124,20 +133,16 @@ pub fn min_size(name: &str) -> u64 {
     }
 }
 
-/// Look a row up by key.
-pub fn row(key: &str) -> GpuResult<&'static Row> {
-    TABLE
-        .iter()
-        .find(|r| r.key == key)
-        .ok_or_else(|| GpuError::Validation {
-            label: format!("sph.{key}"),
-            message: "no such pipeline in the stage table".into(),
-        })
+impl Pipe {
+    /// The pipeline's row of the table.
+    pub fn row(self) -> &'static Row {
+        &TABLE[self as usize]
+    }
 }
 
 /// A compiled pipeline: its row, bind-group layout and pipeline.
 #[derive(Debug, Clone)]
-pub struct Stage {
+pub struct Compiled {
     /// The table row.
     pub row: &'static Row,
     /// The layout, from the table.
@@ -148,7 +153,7 @@ pub struct Stage {
     pub label: String,
 }
 
-impl Stage {
+impl Compiled {
     /// Build one row with pipeline-overridable constants (WGSL `override`).
     pub fn build(
         ctx: &GpuContext,
@@ -224,8 +229,8 @@ impl Stage {
 /// are reference counted), so a reset on the same device does not compile them again.
 #[derive(Debug, Clone)]
 pub struct Pipelines {
-    /// By row key.
-    pub by_key: HashMap<&'static str, Stage>,
+    /// By [`Pipe`] (`by_pipe[pipe as usize]`).
+    pub by_pipe: Vec<Compiled>,
     /// Elements per scan workgroup (256 × `SCAN_PER_THREAD`).
     pub scan_block: u32,
     /// Largest workgroup count per dispatch dimension.
@@ -239,27 +244,24 @@ impl Pipelines {
     /// Compile the whole table.
     pub fn new(ctx: &GpuContext) -> GpuResult<Self> {
         let per_thread = DEFAULT_SCAN_PER_THREAD;
-        let mut by_key = HashMap::new();
+        let mut by_pipe = Vec::with_capacity(TABLE.len());
         for r in TABLE {
             let constants: &[(&str, f64)] = if r.file == "cell_range.wgsl" {
                 &[("SCAN_PER_THREAD", per_thread as f64)]
             } else {
                 &[]
             };
-            by_key.insert(r.key, Stage::build(ctx, r, constants)?);
+            by_pipe.push(Compiled::build(ctx, r, constants)?);
         }
         Ok(Self {
-            by_key,
+            by_pipe,
             scan_block: 256 * per_thread,
             max_groups_per_dim: ctx.report.limits.max_compute_workgroups_per_dimension,
         })
     }
 
-    /// The pipeline of a row.
-    pub fn get(&self, key: &str) -> GpuResult<&Stage> {
-        self.by_key.get(key).ok_or_else(|| GpuError::Validation {
-            label: format!("sph.{key}"),
-            message: "pipeline not built".into(),
-        })
+    /// The compiled pipeline of `pipe`.
+    pub fn get(&self, pipe: Pipe) -> &Compiled {
+        &self.by_pipe[pipe as usize]
     }
 }

@@ -1,9 +1,10 @@
 //! Per-pass GPU timing with pass timestamp writes. Owns a timestamp `QuerySet`, its resolve
-//! buffer and the pass names. Reads ticks back and converts them with
+//! buffer and the stage of every timed pass (the recipe's vocabulary names the buckets). Reads ticks back and converts them with
 //! `queue.get_timestamp_period()` (ns per tick).
 
 use super::device::GpuContext;
 use super::error::{GpuError, GpuResult};
+use crate::recipe::Stage;
 
 /// Records begin/end timestamps of up to `capacity` compute passes per submit.
 #[derive(Debug)]
@@ -11,7 +12,7 @@ pub struct PassTimer {
     query_set: wgpu::QuerySet,
     resolve: wgpu::Buffer,
     capacity: u32,
-    names: Vec<String>,
+    names: Vec<Stage>,
 }
 
 impl PassTimer {
@@ -48,13 +49,13 @@ impl PassTimer {
         self.names.clear();
     }
 
-    /// Timestamp writes for the next pass, named `name`; `None` once full.
-    pub fn writes(&mut self, name: &str) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+    /// Timestamp writes for the next pass, a pass of `stage`; `None` once full.
+    pub fn writes(&mut self, stage: Stage) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
         let k = self.names.len() as u32;
         if k >= self.capacity {
             return None;
         }
-        self.names.push(name.to_string());
+        self.names.push(stage);
         Some(wgpu::ComputePassTimestampWrites {
             query_set: &self.query_set,
             beginning_of_pass_write_index: Some(2 * k),
@@ -70,8 +71,8 @@ impl PassTimer {
         }
     }
 
-    /// (pass name, milliseconds) for each recorded pass, after the submit finished.
-    pub fn read(&self, ctx: &GpuContext) -> GpuResult<Vec<(String, f64)>> {
+    /// (stage, milliseconds) for each recorded pass, after the submit finished.
+    pub fn read(&self, ctx: &GpuContext) -> GpuResult<Vec<(Stage, f64)>> {
         let n = self.names.len() as u64;
         let ticks: Vec<u64> = ctx.read_buffer(&self.resolve, 0, 2 * n)?;
         let period = f64::from(ctx.queue.get_timestamp_period());
@@ -81,21 +82,8 @@ impl PassTimer {
             .enumerate()
             .map(|(k, name)| {
                 let dt = ticks[2 * k + 1].wrapping_sub(ticks[2 * k]);
-                (name.clone(), dt as f64 * period * 1e-6)
+                (*name, dt as f64 * period * 1e-6)
             })
             .collect())
     }
-}
-
-/// Begin a compute pass labelled `label`, timed when a timer is given.
-pub fn begin_pass<'e>(
-    enc: &'e mut wgpu::CommandEncoder,
-    label: &str,
-    timer: Option<&mut PassTimer>,
-) -> wgpu::ComputePass<'e> {
-    let timestamp_writes = timer.and_then(|t| t.writes(label));
-    enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-        label: Some(label),
-        timestamp_writes,
-    })
 }

@@ -536,9 +536,9 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
     };
     let scene_name = scene.file.name.clone();
     let (n0, cap) = (scene.positions.len(), scene.capacity);
-    let choice: crate::gpu::BackendChoice =
+    let choice: crate::choice::BackendChoice =
         settings.backend.parse().map_err(NodeError::Override)?;
-    let sim = Simulation::try_with_backend(scene, |s, p| crate::gpu::make_backend(choice, s, p))
+    let sim = Simulation::try_with_backend(scene, |s, p| crate::choice::make_backend(choice, s, p))
         .map_err(|e| NodeError::Backend(e.to_string()))?;
     log::info!(
         "backend {}: {}",

@@ -11,8 +11,8 @@
 //! same particles are shown frame after frame (the solver re-sorts its arrays every step, so an
 //! index stride would flicker), then truncates to `max_points`.
 
+use crate::backend::Frame;
 use crate::ros::msgs::{Header, PointCloud2, PointField};
-use crate::solver::Frame;
 
 /// Why a cloud could not be built.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]

@@ -13,8 +13,9 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError};
 use std::time::{Duration, Instant};
 
+use crate::backend::Frame;
 use crate::ros::store::Effect;
-use crate::solver::{Frame, Simulation, StepStats};
+use crate::solver::{Simulation, StepStats};
 
 /// A reply to a control command: Ok(message) or Err(reason).
 pub type Reply = tokio::sync::oneshot::Sender<Result<String, String>>;

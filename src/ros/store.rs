@@ -17,7 +17,7 @@ use crate::ros::point_cloud::CLOUD_FIELDS;
 /// QoS reliability choices of the cloud publisher.
 pub const RELIABILITY: &[&str] = &["reliable", "best_effort"];
 
-/// Step backends the node can run on (`crate::gpu::BackendChoice`).
+/// Step backends the node can run on (`crate::choice::BackendChoice`).
 pub const BACKENDS: &[&str] = &["auto", "gpu", "cpu"];
 
 /// The node's own parameters (publishing, clock, recording, threads). Defaults as text; the typed
@@ -1233,7 +1233,7 @@ mod tests {
     /// list: every choice converts, and the conversion knows nothing the parameter refuses.
     #[test]
     fn backend_choices_are_the_typed_choices() {
-        use crate::gpu::BackendChoice;
+        use crate::choice::BackendChoice;
         for c in BACKENDS {
             assert!(c.parse::<BackendChoice>().is_ok(), "`{c}` does not convert");
         }

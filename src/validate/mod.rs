@@ -25,7 +25,7 @@ pub struct CaseConfig {
     pub extra: Vec<(String, crate::ParamValue)>,
     /// The backend to run on.
     #[serde(skip)]
-    pub backend: crate::gpu::BackendChoice,
+    pub backend: crate::choice::BackendChoice,
 }
 
 impl CaseConfig {
@@ -38,7 +38,7 @@ impl CaseConfig {
             c0: None,
             seed_cap: None,
             extra: Vec::new(),
-            backend: crate::gpu::BackendChoice::Cpu,
+            backend: crate::choice::BackendChoice::Cpu,
         }
     }
 
@@ -48,7 +48,7 @@ impl CaseConfig {
         scene: crate::Scene,
     ) -> Result<crate::Simulation, crate::solver::SolverError> {
         let choice = self.backend;
-        crate::Simulation::try_with_backend(scene, |s, p| crate::gpu::make_backend(choice, s, p))
+        crate::Simulation::try_with_backend(scene, |s, p| crate::choice::make_backend(choice, s, p))
             .map_err(|e| crate::solver::SolverError::Backend(e.to_string()))
     }
 

@@ -3,10 +3,11 @@
 #![allow(dead_code)]
 
 use sph_fluid::Scene;
+use sph_fluid::backend::Statics;
 use sph_fluid::cpu::CpuSolver;
 use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuSolver};
 use sph_fluid::particles::Particles;
-use sph_fluid::solver::{Simulation, Statics};
+use sph_fluid::solver::Simulation;
 
 /// Relative tolerance of a float stage after one application, against the field's largest
 /// magnitude (GPU FMA contraction and reassociation differ from the CPU in the last bits).

@@ -1,0 +1,74 @@
+//! The formulas and constants both backends use, each written once: the equations of state, the
+//! viscosity coefficient, the solver's relaxation and warm start, and the thresholds of the DFSPH
+//! factor, the free-surface test and the emitter. The CPU stages call these; the GPU receives the
+//! same values through `gpu::layout::GpuParams` (so both sides use the same bits). The kernels
+//! and their constants are in [`crate::kernel`].
+
+use crate::uniforms::SimUniforms;
+
+/// Tait exponent γ.
+pub const TAIT_GAMMA: f32 = 7.0;
+
+/// Viscosity regulariser η² = 0.01 h² (Morris 1997), as a fraction of h².
+pub const VISC_ETA2: f32 = 0.01;
+
+/// Relaxation of the projected Jacobi updates of both DFSPH solves. With ω = 1 the unclamped
+/// iteration diverges in an odd-even mode on a hydrostatic column (measured: the maximum density
+/// error grows from 0.1 % to 1.3 % in 30 iterations); ω = 0.5 converges monotonically.
+pub const JACOBI_OMEGA: f32 = 0.5;
+
+/// Warm-start weight of the divergence solve (the density solve warm-starts fully).
+pub const DIVERGENCE_WARM_START: f32 = 0.5;
+
+/// Relative threshold on the DFSPH factor's denominator, against (m σ / h)² (σ = 8/(π h³)).
+pub const ALPHA_EPS: f32 = 1e-6;
+
+/// Particles with fewer fluid + wall neighbours than this are at the free surface: the
+/// divergence solve leaves them alone.
+pub const MIN_DIVERGENCE_NEIGHBORS: u32 = 20;
+
+/// An emitted particle's minimum distance from an existing one, in units of dp.
+pub const EMIT_CLEARANCE: f32 = 0.7;
+
+/// The Tait equation p = B((ρ/ρ0)^γ − 1), with ρ < ρ0 treated as ρ0 (p ≥ 0).
+#[inline]
+pub fn tait(u: &SimUniforms, rho: f32) -> f32 {
+    let ratio = (rho / u.rho0).max(1.0);
+    u.stiffness * (ratio.powf(TAIT_GAMMA) - 1.0)
+}
+
+/// The seed's linear equation of state p = k max(ρ − ρ0, 0).
+#[inline]
+pub fn seed_pressure(u: &SimUniforms, rho: f32) -> f32 {
+    u.stiffness * (rho - u.rho0).max(0.0)
+}
+
+/// The pressure (Pa) of a particle of density `rho`, by method: DFSPH's κρ, WCSPH's Tait, the
+/// seed's linear law (what a frame publishes).
+#[inline]
+pub fn pressure(u: &SimUniforms, rho: f32, kappa: f32) -> f32 {
+    match u.method {
+        0 => kappa * rho,
+        1 => tait(u, rho),
+        _ => seed_pressure(u, rho),
+    }
+}
+
+/// The laminar viscosity coefficient 2(d + 2)ν of Morris 1997 (d = 3).
+#[inline]
+pub fn c_visc(nu: f32) -> f32 {
+    2.0 * (3.0 + 2.0) * nu
+}
+
+/// The viscosity regulariser η² (m²) for support `h`.
+#[inline]
+pub fn visc_eta2(h: f32) -> f32 {
+    VISC_ETA2 * h * h
+}
+
+/// The DFSPH factor's absolute threshold for particle mass `m` and support `h`.
+#[inline]
+pub fn alpha_eps(m: f32, h: f32) -> f32 {
+    let scale = m * 8.0 / (std::f32::consts::PI * h * h * h * h);
+    ALPHA_EPS * scale * scale
+}

@@ -1,0 +1,421 @@
+//! The step as one typed recipe. [`Features`] (what the scene and the parameters enable) builds a
+//! [`Recipe`]: the list of [`Pass`]es of one step, with each DFSPH solve as a loop node
+//! ([`Pass::Iterate`]). The CPU backend interprets it (`cpu::CpuSolver`), the GPU backend records
+//! it (`gpu::GpuSolver`); the wgpu labels and timer buckets are its [`Stage`] names, and the
+//! dispatch-count, parity and skip tests enumerate it.
+//!
+//! # Adding a stage
+//!
+//! A new stage `foo` touches exactly these places:
+//! 1. `shaders/foo.wgsl`: the compute shader (its binding header is generated from its rows of
+//!    the stage table);
+//! 2. `src/cpu/foo.rs`: its CPU twin, one `pub fn foo(...)`;
+//! 3. here: a [`Stage::Foo`] name and a [`Pass`] variant, and one line in [`Features::recipe`]
+//!    that puts it where it runs;
+//! 4. `src/gpu/stages.rs`: one row of the pipe table (pipeline, entry point, bindings), and the
+//!    pass → pipes line of `gpu::record`;
+//! 5. `tests/gpu_stages.rs`: a parity case, named in `parity_case` (a pass without one fails
+//!    `every_pass_has_a_parity_case`).
+//!
+//! The compiler walks you through 3–5: the interpreters match every [`Pass`] without a wildcard.
+
+use crate::params::Method;
+use serde::Serialize;
+
+/// The stage vocabulary (the 2016 seed's pipeline, grown; its voxel index is now made from the
+/// cell counts before the sort, as on the GPU): one name for a WGSL file, its CPU twin, the wgpu
+/// label `sph.<name>` and the timer bucket of `sph_bench scale`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// The cell of every particle (`cell_id`).
+    CellId,
+    /// The first sorted slot of every cell, from the cell counts (the voxel index).
+    CellRange,
+    /// The stable counting sort's scatter by cell.
+    Sort,
+    /// Gathers the particle arrays into sorted order.
+    Reorder,
+    /// Density and neighbour count.
+    Density,
+    /// The DFSPH factor α.
+    DfsphAlpha,
+    /// The predict step of the divergence solve.
+    Divergence,
+    /// The predict step of the density solve (DFSPH) or the Tait equation (WCSPH).
+    Pressure,
+    /// The pressure the walls extrapolate from the fluid.
+    WallPressure,
+    /// Applies a pressure to the velocities.
+    PressureAccel,
+    /// Laminar and XSPH viscosity.
+    Viscosity,
+    /// Surface normals (Akinci 2013).
+    SurfaceNormal,
+    /// Cohesion and curvature (Akinci 2013).
+    SurfaceTension,
+    /// The seed method's forces.
+    SeedForces,
+    /// Kick and drift, with the escape guard.
+    Integrate,
+    /// Sums per-particle errors (GPU only; the CPU sums in `cpu::common::sum`).
+    Reduce,
+    /// A solve's stop test and the step's statistics (GPU only; the CPU tests in its loop).
+    Control,
+    /// Nozzle candidates into particles.
+    Emit,
+    /// Removes particles inside sink boxes.
+    Sink,
+    /// The NaN/Inf guard and the largest speed.
+    Check,
+}
+
+impl Stage {
+    /// Every stage, in pipeline order.
+    pub const ALL: [Stage; 20] = [
+        Stage::CellId,
+        Stage::CellRange,
+        Stage::Sort,
+        Stage::Reorder,
+        Stage::Density,
+        Stage::DfsphAlpha,
+        Stage::Divergence,
+        Stage::Pressure,
+        Stage::WallPressure,
+        Stage::PressureAccel,
+        Stage::Viscosity,
+        Stage::SurfaceNormal,
+        Stage::SurfaceTension,
+        Stage::SeedForces,
+        Stage::Integrate,
+        Stage::Reduce,
+        Stage::Control,
+        Stage::Emit,
+        Stage::Sink,
+        Stage::Check,
+    ];
+
+    /// The stage's name: its file stem in `shaders/` and `src/cpu/`, its label and timer bucket.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Stage::CellId => "cell_id",
+            Stage::CellRange => "cell_range",
+            Stage::Sort => "sort",
+            Stage::Reorder => "reorder",
+            Stage::Density => "density",
+            Stage::DfsphAlpha => "dfsph_alpha",
+            Stage::Divergence => "divergence",
+            Stage::Pressure => "pressure",
+            Stage::WallPressure => "wall_pressure",
+            Stage::PressureAccel => "pressure_accel",
+            Stage::Viscosity => "viscosity",
+            Stage::SurfaceNormal => "surface_normal",
+            Stage::SurfaceTension => "surface_tension",
+            Stage::SeedForces => "seed_forces",
+            Stage::Integrate => "integrate",
+            Stage::Reduce => "reduce",
+            Stage::Control => "control",
+            Stage::Emit => "emit",
+            Stage::Sink => "sink",
+            Stage::Check => "check",
+        }
+    }
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The two DFSPH solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Solve {
+    /// The divergence solve (velocity divergence → κᵛ).
+    Divergence,
+    /// The density solve (predicted density → κ).
+    Density,
+}
+
+/// The total pressure p/ρ² the walls extrapolate when a pressure is applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Total {
+    /// The divergence solve's κᵛ/ρ (no hydrostatic term).
+    KappaV,
+    /// The density solve's κ/ρ (with the hydrostatic term).
+    Kappa,
+    /// WCSPH: the pressure variable itself is the total (with the hydrostatic term); the walls
+    /// apply it whole, with no running solve.
+    Pr,
+}
+
+impl Total {
+    /// Whether the walls add the hydrostatic term ρ0 g·(x_k − x_i).
+    pub fn gravity(self) -> bool {
+        !matches!(self, Total::KappaV)
+    }
+}
+
+/// The half of the semi-implicit Euler step an `integrate` pass does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Phase {
+    /// v += dt (g + a), with `a` only when a non-pressure pass wrote it.
+    Kick {
+        /// A viscosity or surface-tension pass ran, so `accel` holds an acceleration.
+        accel: bool,
+    },
+    /// The speed clamp, x += dt v and the escape guard.
+    Drift,
+    /// The seed's kick (with its forces) and drift in one pass.
+    KickDrift,
+}
+
+impl Phase {
+    /// The `flags` word of the uniforms for this phase (`uniforms::FLAG_*`).
+    pub fn flags(self) -> u32 {
+        use crate::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK};
+        match self {
+            Phase::Kick { accel } => FLAG_KICK | if accel { FLAG_ACCEL } else { 0 },
+            Phase::Drift => FLAG_DRIFT,
+            Phase::KickDrift => FLAG_KICK | FLAG_DRIFT | FLAG_ACCEL,
+        }
+    }
+
+    /// Whether this phase moves the particles (and so runs the escape guard).
+    pub fn drifts(self) -> bool {
+        !matches!(self, Phase::Kick { .. })
+    }
+}
+
+/// One pass of a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Pass {
+    /// `cell_id`.
+    CellId,
+    /// `cell_range`.
+    CellRange,
+    /// `sort`.
+    Sort,
+    /// `reorder` (the GPU's ping-pong buffers swap).
+    Reorder,
+    /// `density`.
+    Density,
+    /// `dfsph_alpha`.
+    DfsphAlpha,
+    /// Loads a solve's warm start into the pressure variable: the last step's κᵛ, halved, or κ
+    /// (on the GPU fused into the pass before: `dfsph_alpha`, or the kick).
+    WarmStart(Solve),
+    /// Starts a solve: the walls have applied nothing yet (GPU: a buffer clear).
+    ResetWalls,
+    /// `wall_pressure`: the walls' total pressure, extrapolated from the fluid, and its change
+    /// since the last application.
+    WallPressure(Total),
+    /// `pressure_accel`: applies the pressure variable and the walls' change to the velocities.
+    PressureAccel,
+    /// The predict stage of a solve: `divergence` or `pressure`.
+    Predict(Solve),
+    /// `pressure` for WCSPH: the Tait equation.
+    Tait,
+    /// The mean error of a solve's last predict against its tolerance; the loop stops here
+    /// once converged or at the iteration cap (GPU: `reduce` + `control`).
+    Converged(Solve),
+    /// A DFSPH solve: runs `body` until a [`Pass::Converged`] in it stops the loop.
+    Iterate {
+        /// Which solve (its tolerance and iteration count).
+        solve: Solve,
+        /// The passes of one iteration.
+        body: &'static [Pass],
+    },
+    /// `viscosity`.
+    Viscosity,
+    /// `surface_normal`.
+    SurfaceNormal,
+    /// `surface_tension`; `add`: the viscosity pass already wrote `accel`.
+    SurfaceTension {
+        /// Adds to `accel` instead of overwriting it.
+        add: bool,
+    },
+    /// `seed_forces`.
+    SeedForces,
+    /// `integrate`.
+    Integrate(Phase),
+    /// The step's mean compression max(ρ − ρ0, 0)/ρ0 (WCSPH, seed) and WCSPH's largest |a|
+    /// (GPU: `reduce` + `control`).
+    Excess,
+    /// `emit`.
+    Emit,
+    /// `sink`.
+    Sink,
+    /// `check`.
+    Check,
+}
+
+/// One iteration of the divergence solve.
+pub const DIVERGENCE_ITERATION: &[Pass] = &[
+    Pass::Predict(Solve::Divergence),
+    Pass::Converged(Solve::Divergence),
+    Pass::WallPressure(Total::KappaV),
+    Pass::PressureAccel,
+];
+
+/// One iteration of the density solve.
+pub const DENSITY_ITERATION: &[Pass] = &[
+    Pass::Predict(Solve::Density),
+    Pass::Converged(Solve::Density),
+    Pass::WallPressure(Total::Kappa),
+    Pass::PressureAccel,
+];
+
+impl Pass {
+    /// The stages this pass runs, in order: empty for bookkeeping passes; a loop node's own is
+    /// its loop control (the GPU's `control.init`), its body's are listed with the body.
+    pub fn stages(&self) -> &'static [Stage] {
+        match self {
+            Pass::CellId => &[Stage::CellId],
+            Pass::CellRange => &[Stage::CellRange],
+            Pass::Sort => &[Stage::Sort],
+            Pass::Reorder => &[Stage::Reorder],
+            Pass::Density => &[Stage::Density],
+            Pass::DfsphAlpha => &[Stage::DfsphAlpha],
+            Pass::WarmStart(_) | Pass::ResetWalls => &[],
+            Pass::Iterate { .. } => &[Stage::Control],
+            Pass::WallPressure(_) => &[Stage::WallPressure],
+            Pass::PressureAccel => &[Stage::PressureAccel],
+            Pass::Predict(Solve::Divergence) => &[Stage::Divergence],
+            Pass::Predict(Solve::Density) | Pass::Tait => &[Stage::Pressure],
+            Pass::Converged(_) | Pass::Excess => &[Stage::Reduce, Stage::Control],
+            Pass::Viscosity => &[Stage::Viscosity],
+            Pass::SurfaceNormal => &[Stage::SurfaceNormal],
+            Pass::SurfaceTension { .. } => &[Stage::SurfaceTension],
+            Pass::SeedForces => &[Stage::SeedForces],
+            Pass::Integrate(_) => &[Stage::Integrate],
+            Pass::Emit => &[Stage::Emit],
+            Pass::Sink => &[Stage::Sink],
+            Pass::Check => &[Stage::Check],
+        }
+    }
+}
+
+/// What a scene enables; the recipe is assembled from it, and disabled features cost nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Features {
+    /// The method.
+    pub method: Method,
+    /// ν_eff > 0 or ε > 0 (and not the seed, whose forces hold its viscosity): the viscosity
+    /// pass runs.
+    pub viscosity: bool,
+    /// γ > 0: the surface normal and tension passes run.
+    pub surface_tension: bool,
+    /// A nozzle layer is due this step (`Simulation::features` alone: any emitter exists).
+    pub emitters: bool,
+    /// Any enabled sink exists.
+    pub sinks: bool,
+    /// Any obstacle exists (the escape guard also tests obstacles; geometry, not a pass).
+    pub obstacles: bool,
+}
+
+impl Features {
+    /// The recipe of one step.
+    pub fn recipe(&self) -> Recipe {
+        use Pass::*;
+        let mut r = vec![CellId, CellRange, Sort, Reorder, Density];
+        let viscosity = self.viscosity && self.method != Method::Seed;
+        if self.method == Method::Dfsph {
+            r.extend([DfsphAlpha, WarmStart(Solve::Divergence), ResetWalls]);
+            r.extend([WallPressure(Total::KappaV), PressureAccel]);
+            r.push(Iterate {
+                solve: Solve::Divergence,
+                body: DIVERGENCE_ITERATION,
+            });
+        }
+        if viscosity {
+            r.push(Viscosity);
+        }
+        if self.surface_tension {
+            r.extend([SurfaceNormal, SurfaceTension { add: viscosity }]);
+        }
+        let kick = Integrate(Phase::Kick {
+            accel: viscosity || self.surface_tension,
+        });
+        match self.method {
+            Method::Dfsph => {
+                r.extend([kick, WarmStart(Solve::Density), ResetWalls]);
+                r.extend([WallPressure(Total::Kappa), PressureAccel]);
+                r.push(Iterate {
+                    solve: Solve::Density,
+                    body: DENSITY_ITERATION,
+                });
+                r.push(Integrate(Phase::Drift));
+            }
+            Method::Wcsph => {
+                r.extend([kick, Tait, WallPressure(Total::Pr), PressureAccel, Excess]);
+                r.push(Integrate(Phase::Drift));
+            }
+            Method::Seed => r.extend([SeedForces, Integrate(Phase::KickDrift), Excess]),
+        }
+        if self.emitters {
+            r.push(Emit);
+        }
+        if self.sinks {
+            r.push(Sink);
+        }
+        r.push(Check);
+        Recipe { passes: r }
+    }
+}
+
+/// The passes of one step, in order.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Recipe {
+    /// Top-level passes; solve loops are [`Pass::Iterate`] nodes.
+    pub passes: Vec<Pass>,
+}
+
+impl Recipe {
+    /// Every pass, loop bodies included once, in order (what the parity guard enumerates).
+    pub fn all_passes(&self) -> Vec<Pass> {
+        let mut out = Vec::new();
+        for p in &self.passes {
+            out.push(*p);
+            if let Pass::Iterate { body, .. } = p {
+                out.extend_from_slice(body);
+            }
+        }
+        out
+    }
+
+    /// The passes one step ran, with each solve loop unrolled: `iters(solve)` full iterations
+    /// (each applies a pressure), then the last predict and its stop test.
+    pub fn runs(&self, iters: impl Fn(Solve) -> u32) -> Vec<Pass> {
+        let mut out = Vec::new();
+        for p in &self.passes {
+            match p {
+                Pass::Iterate { solve, body } => {
+                    for _ in 0..iters(*solve) {
+                        out.extend_from_slice(body);
+                    }
+                    let stop = body
+                        .iter()
+                        .position(|b| matches!(b, Pass::Converged(_)))
+                        .map_or(body.len(), |k| k + 1);
+                    out.extend_from_slice(&body[..stop]);
+                }
+                p => out.push(*p),
+            }
+        }
+        out
+    }
+
+    /// The stages one step ran (see [`Recipe::runs`]), in order.
+    pub fn stages(&self, iters: impl Fn(Solve) -> u32) -> Vec<Stage> {
+        self.runs(iters)
+            .iter()
+            .flat_map(|p| p.stages().iter().copied())
+            .collect()
+    }
+
+    /// Whether a pass of this kind is in the recipe (loop bodies included).
+    pub fn contains(&self, f: impl Fn(&Pass) -> bool) -> bool {
+        self.all_passes().iter().any(f)
+    }
+}
