@@ -1,5 +1,6 @@
 //! Per-stage parity of the GPU shaders with their CPU twins on identical inputs (lavapipe in
 //! CI): integer stages exactly, the stable sort exactly, float stages within STAGE_REL_TOL.
+//! `every_pass_has_a_parity_case` enumerates the recipes' passes and names each one's case.
 //! Each test builds a moving dam-break state on the CPU, uploads a stage's inputs, runs that one
 //! GPU stage and compares its outputs with the CPU stage's.
 
@@ -8,12 +9,14 @@ mod common;
 use common::{STAGE_REL_TOL, assert_close, ctx, setup, xyz};
 use glam::Vec4;
 use sph_fluid::Method;
-use sph_fluid::backend::{Backend, SolveSettings, Statics, StepInput};
+use sph_fluid::backend::{Backend, BackendReport, SolveSettings, Statics, StepInput};
 use sph_fluid::cpu::common::Set;
 use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
+use sph_fluid::gpu::layout::Control;
 use sph_fluid::gpu::stages::Pipe;
 use sph_fluid::physics;
+use sph_fluid::recipe::{Features, Pass, Phase, Solve, Total};
 use sph_fluid::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
 use sph_fluid::validate::{CaseConfig, dam_break};
 
@@ -558,6 +561,15 @@ fn viscosity_and_surface_tension_match_cpu() {
         &xyz(&acc),
         STAGE_REL_TOL,
     );
+    // without the viscosity pass it overwrites `accel`
+    cpu::surface_tension::surface_tension(&fx.u, fluid, &rho, &nrm, &mut acc, false);
+    fx.run(Pipe::SurfaceTensionSet, n);
+    assert_close(
+        "surface_tension_set",
+        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
+        &xyz(&acc),
+        STAGE_REL_TOL,
+    );
 }
 
 #[test]
@@ -651,4 +663,178 @@ fn integrate_matches_cpu() {
         flags.iter().any(|&f| f != 0),
         "the guard should fire in this test"
     );
+}
+
+/// `integrate.seed`: the seed's kick (with its forces) and drift in one pass.
+#[test]
+fn integrate_seed_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Seed, |u| {
+        u.max_speed = 0.3;
+        u.dt = 0.01; // large, so the escape guard and the clamp fire
+    }) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let p = fx.cpu.particles().clone();
+    let acc: Vec<Vec4> = (0..n)
+        .map(|i| Vec4::new(0.5, (i % 5) as f32 - 2.0, 1.5, 0.0))
+        .collect();
+    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
+    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
+    let (mut vel, mut pos, mut flags) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
+    let mut su = fx.u;
+    su.flags = Phase::KickDrift.flags();
+    cpu::integrate::integrate(
+        &su,
+        &fx.statics.obstacles,
+        &acc,
+        &mut vel,
+        &mut pos,
+        &mut flags,
+    );
+    fx.run(Pipe::IntegrateSeed, n);
+    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
+    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
+    assert_close(
+        "integrate_seed_pos",
+        &xyz(&gp),
+        &xyz(&pos[..n]),
+        STAGE_REL_TOL,
+    );
+    assert_close(
+        "integrate_seed_vel",
+        &xyz(&gv),
+        &xyz(&vel[..n]),
+        STAGE_REL_TOL,
+    );
+    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
+    assert_eq!(gf, flags[..n].to_vec(), "escape/clamp flags");
+}
+
+/// `Excess` (GPU: `reduce.excess` + `control.finish`): the mean compression and WCSPH's
+/// largest |a| against the CPU interpreter's pass, for WCSPH and the seed.
+#[test]
+fn excess_matches_cpu() {
+    for method in [Method::Wcsph, Method::Seed] {
+        let Some(mut fx) = fixture(method, |_| {}) else {
+            return;
+        };
+        fx.sorted();
+        let n = fx.n;
+        let rho = fx.cpu.density.clone();
+        let amag: Vec<f32> = (0..n).map(|i| 0.01 * (i % 97) as f32).collect();
+        fx.cpu.amag[..n].copy_from_slice(&amag);
+        let recipe = Features {
+            method,
+            viscosity: false,
+            surface_tension: false,
+            emitters: false,
+            sinks: false,
+            obstacles: false,
+        }
+        .recipe();
+        let u = fx.u;
+        let (solve, statics) = (fx.solve, fx.statics.clone());
+        let input = StepInput {
+            u: &u,
+            recipe: &recipe,
+            solve: &solve,
+            statics: &statics,
+            sinks: &[],
+            candidates: &[],
+        };
+        let mut rep = BackendReport::default();
+        fx.cpu.run(&u, Pass::Excess, &input, &mut rep);
+        fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+        fx.gpu.write("amag", &amag).expect("GPU buffer I/O");
+        fx.gpu
+            .write("ctrl", &[Control::default()])
+            .expect("GPU buffer I/O");
+        fx.run(Pipe::ReduceExcess, n.div_ceil(2048) * 256);
+        fx.run(Pipe::ControlFinish, 1);
+        let c: Vec<Control> = fx.gpu.read("ctrl", 1).expect("GPU buffer I/O");
+        assert!(
+            rep.dens_err > 0.0,
+            "{method:?}: the state is compressed somewhere"
+        );
+        assert_close(
+            &format!("excess_{}", method.name()),
+            &[c[0].dens_err],
+            &[rep.dens_err as f32],
+            STAGE_REL_TOL,
+        );
+        let a_max = f32::from_bits(c[0].a_max_bits);
+        assert_eq!(a_max, rep.a_max, "{method:?}: largest |a|");
+    }
+}
+
+/// Every pass of every recipe (each method, each feature on and off) has a parity case: a test
+/// that compares its GPU recording with its CPU twin, named here as `file::test`. A new pass
+/// without one fails this test; the name must be a test that exists.
+#[test]
+fn every_pass_has_a_parity_case() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
+    let mut seen = std::collections::BTreeSet::new();
+    for method in [Method::Dfsph, Method::Wcsph, Method::Seed] {
+        for bits in 0..16u32 {
+            let f = Features {
+                method,
+                viscosity: bits & 1 != 0,
+                surface_tension: bits & 2 != 0,
+                emitters: bits & 4 != 0,
+                sinks: bits & 8 != 0,
+                obstacles: false,
+            };
+            for pass in f.recipe().all_passes() {
+                let case = parity_case(&pass);
+                let (file, test) = case
+                    .split_once("::")
+                    .unwrap_or_else(|| panic!("{pass:?}: `{case}` is not file::test"));
+                let src = std::fs::read_to_string(dir.join(format!("{file}.rs")))
+                    .unwrap_or_else(|e| panic!("{pass:?}: tests/{file}.rs: {e}"));
+                assert!(
+                    src.contains(&format!("#[test]\nfn {test}()")),
+                    "{pass:?}: no test `{test}` in tests/{file}.rs"
+                );
+                seen.insert(format!("{pass:?}"));
+            }
+        }
+    }
+    eprintln!("{} passes, each with a parity case", seen.len());
+}
+
+/// The test that compares a pass's GPU recording with its CPU twin (`file::test`).
+fn parity_case(pass: &Pass) -> &'static str {
+    match pass {
+        Pass::CellId | Pass::CellRange => "gpu_stages::cell_id_matches_cpu",
+        Pass::Sort | Pass::Reorder => "gpu_stages::sort_and_reorder_match_cpu",
+        Pass::Density => "gpu_stages::density_matches_cpu",
+        // the divergence warm start is fused into dfsph_alpha
+        Pass::DfsphAlpha | Pass::WarmStart(Solve::Divergence) => {
+            "gpu_stages::dfsph_alpha_matches_cpu"
+        }
+        Pass::ResetWalls | Pass::WallPressure(Total::Kappa | Total::KappaV) => {
+            "gpu_stages::wall_pressure_solves_match_cpu"
+        }
+        Pass::WallPressure(Total::Pr) | Pass::PressureAccel => {
+            "gpu_stages::wall_pressure_and_pressure_accel_match_cpu"
+        }
+        Pass::Predict(Solve::Divergence) => "gpu_stages::divergence_matches_cpu",
+        Pass::Predict(Solve::Density) | Pass::Tait => "gpu_stages::pressure_matches_cpu",
+        // the density warm start (fused into the kick) and the convergence control: the DFSPH
+        // runs of both backends agree over 1000 steps
+        Pass::WarmStart(Solve::Density) | Pass::Converged(_) | Pass::Iterate { .. } => {
+            "gpu_end_to_end::statistics_after_1000_steps_match_cpu"
+        }
+        Pass::Viscosity | Pass::SurfaceNormal | Pass::SurfaceTension { .. } => {
+            "gpu_stages::viscosity_and_surface_tension_match_cpu"
+        }
+        Pass::SeedForces => "gpu_stages::seed_forces_matches_cpu",
+        Pass::Integrate(Phase::KickDrift) => "gpu_stages::integrate_seed_matches_cpu",
+        Pass::Integrate(_) => "gpu_stages::integrate_matches_cpu",
+        Pass::Excess => "gpu_stages::excess_matches_cpu",
+        Pass::Emit | Pass::Sink => "gpu_end_to_end::emit_and_sink_match_cpu",
+        Pass::Check => "gpu_end_to_end::nan_state_is_detected_and_restored_on_the_device",
+    }
 }
