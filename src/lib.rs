@@ -8,15 +8,21 @@
 //! ```text
 //! scene file / embedded default ──► Scene ──► Particles (SoA, capacity + active count) + FluidParams
 //!                                               │
-//! parameter changes ──(validated)──────────────►  Simulation: applies changes between steps
+//! parameter changes ──(validated once)─────────►  Simulation: applies them between steps
 //!                                               │
-//!                           Simulation::step() ── cpu/ (reference stages)
+//!                     Features ──► Recipe ──► Backend::step: cpu/ interprets it, gpu/ records it
 //!                                               │
-//!                           snapshot (latest frame) ──► publisher / recorder / stats
+//!                           frame (latest state) ──► publisher / recorder / stats
 //! ```
-//! Stage vocabulary: `cell_id → sort → reorder → cell_range → density → dfsph_alpha /
-//! divergence / pressure / pressure_accel / viscosity / surface_normal / surface_tension /
-//! seed_forces → integrate → emit → sink → check` (see [`solver::Features::stages`]).
+//! The step is a [`recipe::Recipe`] of typed passes over one stage vocabulary: `cell_id →
+//! cell_range → sort → reorder → density → dfsph_alpha / divergence / pressure / wall_pressure /
+//! pressure_accel / viscosity / surface_normal / surface_tension / seed_forces → integrate →
+//! emit → sink → check` ([`recipe::Stage`]). How to add a stage: [`recipe`].
+//!
+//! Modules by role, with no cycle between them (`tests/modules.rs`): [`uniforms`] (the per-step
+//! constants shared with WGSL), [`backend`] (the trait a backend implements), [`choice`] (which
+//! backend runs), [`physics`] and [`kernel`] (every formula both backends use), [`cpu`] and
+//! [`gpu`] (the backends, which do not import each other), [`solver`] (the simulation loop).
 
 pub mod backend;
 pub mod bench;

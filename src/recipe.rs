@@ -10,7 +10,8 @@
 //! 1. `shaders/foo.wgsl`: the compute shader (its binding header is generated from its rows of
 //!    the stage table);
 //! 2. `src/cpu/foo.rs`: its CPU twin, one `pub fn foo(...)`;
-//! 3. here: a [`Stage::Foo`] name and a [`Pass`] variant, and one line in [`Features::recipe`]
+//! 3. here: a `Foo => "foo"` line in the stage list, a [`Pass`] variant with its stages, and
+//!    one line in [`Features::recipe`]
 //!    that puts it where it runs;
 //! 4. `src/gpu/stages.rs`: one row of the pipe table (pipeline, entry point, bindings), and the
 //!    pass → pipes line of `gpu::record`;
@@ -22,104 +23,73 @@
 use crate::params::Method;
 use serde::Serialize;
 
-/// The stage vocabulary (the 2016 seed's pipeline, grown; its voxel index is now made from the
-/// cell counts before the sort, as on the GPU): one name for a WGSL file, its CPU twin, the wgpu
-/// label `sph.<name>` and the timer bucket of `sph_bench scale`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Stage {
-    /// The cell of every particle (`cell_id`).
-    CellId,
-    /// The first sorted slot of every cell, from the cell counts (the voxel index).
-    CellRange,
-    /// The stable counting sort's scatter by cell.
-    Sort,
-    /// Gathers the particle arrays into sorted order.
-    Reorder,
-    /// Density and neighbour count.
-    Density,
-    /// The DFSPH factor α.
-    DfsphAlpha,
-    /// The predict step of the divergence solve.
-    Divergence,
-    /// The predict step of the density solve (DFSPH) or the Tait equation (WCSPH).
-    Pressure,
-    /// The pressure the walls extrapolate from the fluid.
-    WallPressure,
-    /// Applies a pressure to the velocities.
-    PressureAccel,
-    /// Laminar and XSPH viscosity.
-    Viscosity,
-    /// Surface normals (Akinci 2013).
-    SurfaceNormal,
-    /// Cohesion and curvature (Akinci 2013).
-    SurfaceTension,
-    /// The seed method's forces.
-    SeedForces,
-    /// Kick and drift, with the escape guard.
-    Integrate,
-    /// Sums per-particle errors (GPU only; the CPU sums in `cpu::common::sum`).
-    Reduce,
-    /// A solve's stop test and the step's statistics (GPU only; the CPU tests in its loop).
-    Control,
-    /// Nozzle candidates into particles.
-    Emit,
-    /// Removes particles inside sink boxes.
-    Sink,
-    /// The NaN/Inf guard and the largest speed.
-    Check,
+/// Declares [`Stage`], its names and [`Stage::ALL`] from one list.
+macro_rules! stages {
+    ($($(#[doc = $doc:literal])* $stage:ident => $name:literal,)*) => {
+        /// The stage vocabulary (the 2016 seed's pipeline, grown; its voxel index is now made from the
+        /// cell counts before the sort, as on the GPU): one name for a WGSL file, its CPU twin, the wgpu
+        /// label `sph.<name>` and the timer bucket of `sph_bench scale`.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+        pub enum Stage {
+            $($(#[doc = $doc])* $stage,)*
+        }
+
+        impl Stage {
+            /// Every stage, in pipeline order.
+            pub const ALL: &[Stage] = &[$(Stage::$stage),*];
+
+            /// The stage's name: its file stem in `shaders/` and `src/cpu/`, its label and timer
+            /// bucket.
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $(Stage::$stage => $name,)*
+                }
+            }
+        }
+    };
 }
 
-impl Stage {
-    /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 20] = [
-        Stage::CellId,
-        Stage::CellRange,
-        Stage::Sort,
-        Stage::Reorder,
-        Stage::Density,
-        Stage::DfsphAlpha,
-        Stage::Divergence,
-        Stage::Pressure,
-        Stage::WallPressure,
-        Stage::PressureAccel,
-        Stage::Viscosity,
-        Stage::SurfaceNormal,
-        Stage::SurfaceTension,
-        Stage::SeedForces,
-        Stage::Integrate,
-        Stage::Reduce,
-        Stage::Control,
-        Stage::Emit,
-        Stage::Sink,
-        Stage::Check,
-    ];
-
-    /// The stage's name: its file stem in `shaders/` and `src/cpu/`, its label and timer bucket.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Stage::CellId => "cell_id",
-            Stage::CellRange => "cell_range",
-            Stage::Sort => "sort",
-            Stage::Reorder => "reorder",
-            Stage::Density => "density",
-            Stage::DfsphAlpha => "dfsph_alpha",
-            Stage::Divergence => "divergence",
-            Stage::Pressure => "pressure",
-            Stage::WallPressure => "wall_pressure",
-            Stage::PressureAccel => "pressure_accel",
-            Stage::Viscosity => "viscosity",
-            Stage::SurfaceNormal => "surface_normal",
-            Stage::SurfaceTension => "surface_tension",
-            Stage::SeedForces => "seed_forces",
-            Stage::Integrate => "integrate",
-            Stage::Reduce => "reduce",
-            Stage::Control => "control",
-            Stage::Emit => "emit",
-            Stage::Sink => "sink",
-            Stage::Check => "check",
-        }
-    }
+stages! {
+    /// The cell of every particle (`cell_id`).
+    CellId => "cell_id",
+    /// The first sorted slot of every cell, from the cell counts (the voxel index).
+    CellRange => "cell_range",
+    /// The stable counting sort's scatter by cell.
+    Sort => "sort",
+    /// Gathers the particle arrays into sorted order.
+    Reorder => "reorder",
+    /// Density and neighbour count.
+    Density => "density",
+    /// The DFSPH factor α.
+    DfsphAlpha => "dfsph_alpha",
+    /// The predict step of the divergence solve.
+    Divergence => "divergence",
+    /// The predict step of the density solve (DFSPH) or the Tait equation (WCSPH).
+    Pressure => "pressure",
+    /// The pressure the walls extrapolate from the fluid.
+    WallPressure => "wall_pressure",
+    /// Applies a pressure to the velocities.
+    PressureAccel => "pressure_accel",
+    /// Laminar and XSPH viscosity.
+    Viscosity => "viscosity",
+    /// Surface normals (Akinci 2013).
+    SurfaceNormal => "surface_normal",
+    /// Cohesion and curvature (Akinci 2013).
+    SurfaceTension => "surface_tension",
+    /// The seed method's forces.
+    SeedForces => "seed_forces",
+    /// Kick and drift, with the escape guard.
+    Integrate => "integrate",
+    /// Sums per-particle errors (GPU only; the CPU sums in `cpu::common::sum`).
+    Reduce => "reduce",
+    /// A solve's stop test and the step's statistics (GPU only; the CPU tests in its loop).
+    Control => "control",
+    /// Nozzle candidates into particles.
+    Emit => "emit",
+    /// Removes particles inside sink boxes.
+    Sink => "sink",
+    /// The NaN/Inf guard and the largest speed.
+    Check => "check",
 }
 
 impl std::fmt::Display for Stage {

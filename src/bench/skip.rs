@@ -12,7 +12,7 @@
 //! [`PINNED_ITERATIONS`] per solve, so the iteration count does not differ either. The variants are timed in
 //! interleaved rounds (each round steps every variant once for `steps` steps), so drift of the
 //! machine affects them alike; the row reports the median round. Each row also gives the stages
-//! the last step ran ([`Features::stages`](crate::solver::Features::stages)) and, on the GPU, the
+//! the last step ran ([`Recipe::stages`](crate::recipe::Recipe::stages)) and, on the GPU, the
 //! compute dispatches it recorded.
 
 use super::scale::{DP, scene_file};

@@ -6,6 +6,7 @@
 
 pub mod cell_id;
 pub mod cell_range;
+pub mod check;
 pub mod common;
 pub mod density;
 pub mod dfsph_alpha;
@@ -326,14 +327,7 @@ impl CpuSolver {
                 rep.sunk = self.p.compact(&self.remove[..self.p.n]) as u32;
             }
             Pass::Check => {
-                let n = self.p.n;
-                let (finite, vmax) = self.p.pos[..n]
-                    .par_iter()
-                    .zip(&self.p.vel[..n])
-                    .map(|(x, v)| (x.is_finite() && v.is_finite(), v.truncate().length()))
-                    .reduce(|| (true, 0.0), |a, b| (a.0 && b.0, a.1.max(b.1)));
-                rep.finite = finite && vmax.is_finite();
-                rep.v_max = vmax;
+                (rep.finite, rep.v_max) = check::check(&self.p.pos, &self.p.vel, self.p.n)
             }
         }
     }
