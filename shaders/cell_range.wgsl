@@ -11,10 +11,6 @@
 
 override SCAN_PER_THREAD: u32 = 32u;
 
-@group(0) @binding(0) var<uniform> sp: ScanParams;
-@group(0) @binding(1) var<storage, read_write> data: array<u32>;
-@group(0) @binding(2) var<storage, read_write> sums: array<u32>;
-
 var<workgroup> partial: array<u32, 256>;
 
 @compute @workgroup_size(256)

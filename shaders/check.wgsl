@@ -3,11 +3,6 @@
 // atomicMax (|v| bits; non-negative f32 order as u32) per workgroup. Reads: pos, vel.
 // Writes: ctrl.nonfinite, ctrl.v_max_bits. CPU twin: the check at the end of cpu/mod.rs `solve`.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> ctrl: array<atomic<u32>>;
-
 var<workgroup> bad: array<u32, 256>;
 var<workgroup> vmax: array<u32, 256>;
 

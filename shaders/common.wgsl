@@ -1,9 +1,10 @@
 // common.wgsl: shared declarations, prepended to every stage file (WGSL has no include).
 // Owns: the structs shared with Rust (twins: solver::SimUniforms, gpu::layout::{GpuParams,
-// Control, Obstacle}; a test checks sizes and offsets through naga reflection), the (x, y)
-// dispatch index rule, the grid rule (CPU twin: src/grid.rs), the kernels (CPU twin:
-// src/kernel.rs) and the seed's hash (src/cpu/common.rs). Declares no bindings: each stage
-// declares its own, matching its row in src/gpu/stages.rs.
+// Control, Obstacle}; a test checks sizes and offsets through naga reflection), the obstacle
+// SDF (twin: scene.rs Obstacle::sdf), the (x, y) dispatch index rule, the grid rule (CPU twin:
+// src/grid.rs), the kernels (CPU twin: src/kernel.rs) and the seed's hash (src/cpu/common.rs).
+// Declares no bindings: gpu::wgsl generates each stage file's from its rows in
+// src/gpu/stages.rs, and expands `neighbors!(fluid | boundary) { ... }`, the 27-cell loop.
 
 const WG: u32 = 256u;          // threads per workgroup of the particle stages
 const PI: f32 = 3.14159265358979323846;
@@ -132,6 +133,23 @@ struct Obstacle {
     _p0: u32,
     _p1: u32,
     _p2: u32,
+}
+
+fn max3(q: vec3<f32>) -> f32 {
+    return max(max(q.x, q.y), q.z);
+}
+
+// Signed distance to obstacle o (scene.rs Obstacle::sdf).
+fn sdf(o: Obstacle, p: vec3<f32>) -> f32 {
+    if (o.kind == 0u) {
+        let lo = o.a.xyz;
+        let hi = o.b.xyz;
+        let c = (lo + hi) * 0.5;
+        let e = (hi - lo) * 0.5;
+        let q = abs(p - c) - e;
+        return length(max(q, vec3<f32>(0.0))) + min(max3(q), 0.0);
+    }
+    return length(p - o.a.xyz) - o.a.w;
 }
 
 // Linear thread id of a (x, y) dispatch of WG-wide groups.

@@ -7,12 +7,6 @@
 // `finish_err` stores the mean compression of WCSPH / seed. Reads: u, g, partials.
 // Writes: ctrl, args. CPU twin: the solve loops in cpu/mod.rs.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> partials: array<f32>;
-@group(0) @binding(3) var<storage, read_write> ctrl: Control;
-@group(0) @binding(4) var<storage, read_write> args: array<u32, 12>;
-
 var<workgroup> sums: array<f32, 256>;
 
 fn set_args(p: vec2<u32>, b: vec2<u32>, r: vec2<u32>) {

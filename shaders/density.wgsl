@@ -4,16 +4,6 @@
 // capped scan for `seed`. Reads: u, g, pos (sorted), cell_start, bpos (sorted, w = Psi),
 // bstart, id. Writes: s[i] = (rho, 0, 0, 0), nbr[i]. CPU twin: cpu::density.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> bpos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> bstart: array<u32>;
-@group(0) @binding(6) var<storage, read> id: array<u32>;
-@group(0) @binding(7) var<storage, read_write> s: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> nbr: array<u32>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -28,18 +18,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var cnt = 0u;
     if (u.method == 2u) {
         if (u.seed_cap == 0u) {
-            for (var dz = 0u; dz < 3u; dz++) {
-                for (var dy = 0u; dy < 3u; dy++) {
-                    let first = row_first(u, c, dy, dz);
-                    for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                        let d = x - pos[j].xyz;
-                        let r2 = dot(d, d);
-                        if (r2 < h2) {
-                            sum += m * poly6(u, g, sqrt(r2));
-                            cnt += 1u;
-                        }
-                    }
-                }
+            neighbors!(fluid) {
+                sum += m * poly6(u, g, sqrt(r2));
+                cnt += 1u;
             }
         } else {
             let offset = hash(id[i] ^ hash(u.step)) % 27u;
@@ -61,45 +42,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 }
             }
         }
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
-                    let q = bpos[k];
-                    let d = x - q.xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2) {
-                        sum += q.w * poly6(u, g, sqrt(r2));
-                    }
-                }
-            }
+        neighbors!(boundary) {
+            sum += q.w * poly6(u, g, sqrt(r2));
         }
     } else {
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                    let d = x - pos[j].xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2) {
-                        sum += m * cubic_w(g, sqrt(r2));
-                        cnt += 1u;
-                    }
-                }
-            }
+        neighbors!(fluid) {
+            sum += m * cubic_w(g, sqrt(r2));
+            cnt += 1u;
         }
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
-                    let q = bpos[k];
-                    let d = x - q.xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2) {
-                        sum += q.w * cubic_w(g, sqrt(r2));
-                    }
-                }
-            }
+        neighbors!(boundary) {
+            sum += q.w * cubic_w(g, sqrt(r2));
         }
     }
     s[i] = vec4<f32>(sum, 0.0, 0.0, 0.0);

@@ -6,17 +6,6 @@
 // residual times dt / rho0. Reads: u, g, pos, cell_start, bpos, bstart, vel, nbr, s.x, s.y.
 // Writes: warm.y (kappa_v), s.z (pr), s.w (err). CPU twin: cpu::divergence.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> bpos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> bstart: array<u32>;
-@group(0) @binding(6) var<storage, read> vel: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read> nbr: array<u32>;
-@group(0) @binding(8) var<storage, read_write> s: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> warm: array<vec2<f32>>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -29,32 +18,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let h2 = u.h * u.h;
     let m = u.mass;
     var drho = 0.0;
-    for (var dz = 0u; dz < 3u; dz++) {
-        for (var dy = 0u; dy < 3u; dy++) {
-            let first = row_first(u, c, dy, dz);
-            for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                let d = x - pos[j].xyz;
-                let r2 = dot(d, d);
-                if (r2 < h2) {
-                    drho += m * dot(vi - vel[j].xyz, cubic_grad(u, g, d, sqrt(r2)));
-                }
-            }
-        }
+    neighbors!(fluid) {
+        drho += m * dot(vi - vel[j].xyz, cubic_grad(u, g, d, sqrt(r2)));
     }
     var walls = 0u;
-    for (var dz = 0u; dz < 3u; dz++) {
-        for (var dy = 0u; dy < 3u; dy++) {
-            let first = row_first(u, c, dy, dz);
-            for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
-                let q = bpos[k];
-                let d = x - q.xyz;
-                let r2 = dot(d, d);
-                if (r2 < h2) {
-                    drho += q.w * dot(vi, cubic_grad(u, g, d, sqrt(r2)));
-                    walls += 1u;
-                }
-            }
-        }
+    neighbors!(boundary) {
+        drho += q.w * dot(vi, cubic_grad(u, g, d, sqrt(r2)));
+        walls += 1u;
     }
     if (nbr[i] + walls < g.min_div_nbr) {
         drho = 0.0;

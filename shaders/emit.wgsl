@@ -7,34 +7,6 @@
 // Writes: cand_ok, pos, vel, id, warm, ctrl (n, next_id, emitted, emit_blocked).
 // CPU twin: cpu::emit.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> cand: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> obstacles: array<Obstacle>;
-@group(0) @binding(5) var<storage, read_write> cand_ok: array<u32>;
-@group(0) @binding(6) var<storage, read_write> pos: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> vel: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> id: array<u32>;
-@group(0) @binding(9) var<storage, read_write> warm: array<vec2<f32>>;
-@group(0) @binding(10) var<storage, read_write> ctrl: Control;
-
-fn max3(q: vec3<f32>) -> f32 {
-    return max(max(q.x, q.y), q.z);
-}
-
-fn sdf(o: Obstacle, p: vec3<f32>) -> f32 {
-    if (o.kind == 0u) {
-        let lo = o.a.xyz;
-        let hi = o.b.xyz;
-        let c = (lo + hi) * 0.5;
-        let e = (hi - lo) * 0.5;
-        let q = abs(p - c) - e;
-        return length(max(q, vec3<f32>(0.0))) + min(max3(q), 0.0);
-    }
-    return length(p - o.a.xyz) - o.a.w;
-}
-
 @compute @workgroup_size(256)
 fn test(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let k = thread_index(gid, nwg);
@@ -52,16 +24,9 @@ fn test(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if (ok) {
         let c = cell_coord(u, x);
         let h2 = u.h * u.h;
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                    let d = x - pos[j].xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2 && sqrt(r2) < g.clearance) {
-                        ok = false;
-                    }
-                }
+        neighbors!(fluid) {
+            if (sqrt(r2) < g.clearance) {
+                ok = false;
             }
         }
     }

@@ -7,51 +7,8 @@
 // Reads: u, obstacles, accel, warm.x. Writes: vel, pos (xyz; w kept), flags, s.z, ctrl.
 // CPU twin: cpu::integrate.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> obstacles: array<Obstacle>;
-@group(0) @binding(3) var<storage, read> accel: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> warm: array<vec2<f32>>;
-@group(0) @binding(5) var<storage, read_write> vel: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> pos: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> flags: array<u32>;
-@group(0) @binding(8) var<storage, read_write> s: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> ctrl: array<atomic<u32>>;
-
 const ESCAPED: u32 = 1u;
 const CLAMPED: u32 = 2u;
-
-fn max3(q: vec3<f32>) -> f32 {
-    return max(max(q.x, q.y), q.z);
-}
-
-// Signed distance to obstacle o (scene.rs Obstacle::sdf).
-fn sdf(o: Obstacle, p: vec3<f32>) -> f32 {
-    if (o.kind == 0u) {
-        let lo = o.a.xyz;
-        let hi = o.b.xyz;
-        let c = (lo + hi) * 0.5;
-        let e = (hi - lo) * 0.5;
-        let q = abs(p - c) - e;
-        return length(max(q, vec3<f32>(0.0))) + min(max3(q), 0.0);
-    }
-    return length(p - o.a.xyz) - o.a.w;
-}
-
-// Outward unit normal by central differences (scene.rs Obstacle::normal).
-fn sdf_normal(o: Obstacle, p: vec3<f32>) -> vec3<f32> {
-    let e = 1e-4;
-    let gr = vec3<f32>(
-        sdf(o, p + vec3<f32>(e, 0.0, 0.0)) - sdf(o, p - vec3<f32>(e, 0.0, 0.0)),
-        sdf(o, p + vec3<f32>(0.0, e, 0.0)) - sdf(o, p - vec3<f32>(0.0, e, 0.0)),
-        sdf(o, p + vec3<f32>(0.0, 0.0, e)) - sdf(o, p - vec3<f32>(0.0, 0.0, e)),
-    );
-    let l = length(gr);
-    if (l > 0.0) {
-        return gr * (1.0 / l);
-    }
-    return vec3<f32>(0.0, 0.0, 1.0);
-}
 
 const GUARD_PASSES: u32 = 4u;
 

@@ -6,16 +6,6 @@
 // Reads: u, g, pos, cell_start, bpos, bstart, vel, s.x, s.y. Writes: warm.x (kappa), s.z (pr),
 // s.w (err). CPU twin: cpu::pressure.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> bpos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> bstart: array<u32>;
-@group(0) @binding(6) var<storage, read> vel: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> s: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> warm: array<vec2<f32>>;
-
 // The Tait equation with the p >= 0 clamp (cpu::pressure::tait; x^7 by multiplication).
 fn tait(rho: f32) -> f32 {
     let r = max(rho / u.rho0, 1.0);
@@ -40,30 +30,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let h2 = u.h * u.h;
         let m = u.mass;
         var drho = 0.0;
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                    let d = x - pos[j].xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2) {
-                        drho += m * dot(vi - vel[j].xyz, cubic_grad(u, g, d, sqrt(r2)));
-                    }
-                }
-            }
+        neighbors!(fluid) {
+            drho += m * dot(vi - vel[j].xyz, cubic_grad(u, g, d, sqrt(r2)));
         }
-        for (var dz = 0u; dz < 3u; dz++) {
-            for (var dy = 0u; dy < 3u; dy++) {
-                let first = row_first(u, c, dy, dz);
-                for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
-                    let q = bpos[k];
-                    let d = x - q.xyz;
-                    let r2 = dot(d, d);
-                    if (r2 < h2) {
-                        drho += q.w * dot(vi, cubic_grad(u, g, d, sqrt(r2)));
-                    }
-                }
-            }
+        neighbors!(boundary) {
+            drho += q.w * dot(vi, cubic_grad(u, g, d, sqrt(r2)));
         }
         let rho_star = rho + u.dt * drho;
         var w = warm[i];

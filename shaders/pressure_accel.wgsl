@@ -5,17 +5,6 @@
 // Reads: u, g, pos, cell_start, bpos, bstart, s.z (pr), bpr. Writes: vel.xyz (own index only),
 // amag (|a|). CPU twin: cpu::pressure_accel.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> bpos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> bstart: array<u32>;
-@group(0) @binding(6) var<storage, read> s: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read> bpr: array<f32>;
-@group(0) @binding(8) var<storage, read_write> vel: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> amag: array<f32>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -28,30 +17,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let m = u.mass;
     let pi = s[i].z;
     var a = vec3<f32>(0.0);
-    for (var dz = 0u; dz < 3u; dz++) {
-        for (var dy = 0u; dy < 3u; dy++) {
-            let first = row_first(u, c, dy, dz);
-            for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                let d = x - pos[j].xyz;
-                let r2 = dot(d, d);
-                if (r2 < h2) {
-                    a -= cubic_grad(u, g, d, sqrt(r2)) * (m * (pi + s[j].z));
-                }
-            }
-        }
+    neighbors!(fluid) {
+        a -= cubic_grad(u, g, d, sqrt(r2)) * (m * (pi + s[j].z));
     }
-    for (var dz = 0u; dz < 3u; dz++) {
-        for (var dy = 0u; dy < 3u; dy++) {
-            let first = row_first(u, c, dy, dz);
-            for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
-                let q = bpos[k];
-                let d = x - q.xyz;
-                let r2 = dot(d, d);
-                if (r2 < h2) {
-                    a -= cubic_grad(u, g, d, sqrt(r2)) * (q.w * (pi + bpr[k]));
-                }
-            }
-        }
+    neighbors!(boundary) {
+        a -= cubic_grad(u, g, d, sqrt(r2)) * (q.w * (pi + bpr[k]));
     }
     var v = vel[i];
     v = vec4<f32>(v.xyz + a * u.dt, v.w);

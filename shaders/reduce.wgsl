@@ -5,12 +5,6 @@
 // largest |a| (amag) through one atomicMax per workgroup on the f32 bits (exact).
 // Reads: u, s, amag. Writes: partials, ctrl.a_max_bits. CPU twin: cpu/mod.rs `mean`, common::max.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(2) var<storage, read> s: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> amag: array<f32>;
-@group(0) @binding(4) var<storage, read_write> partials: array<f32>;
-@group(0) @binding(5) var<storage, read_write> ctrl: array<atomic<u32>>;
-
 var<workgroup> sums: array<f32, 256>;
 var<workgroup> maxs: array<f32, 256>;
 

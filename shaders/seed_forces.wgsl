@@ -4,17 +4,6 @@
 // neighbour set as `density`. Reads: u, g, pos, cell_start, bpos, bstart, id, vel, s.x.
 // Writes: accel. CPU twin: cpu::seed_forces.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> bpos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> bstart: array<u32>;
-@group(0) @binding(6) var<storage, read> id: array<u32>;
-@group(0) @binding(7) var<storage, read> vel: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read> s: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> accel: array<vec4<f32>>;
-
 fn seed_pressure(rho: f32) -> f32 {
     return u.stiffness * max(rho - u.rho0, 0.0);
 }
@@ -73,18 +62,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
     }
     var a = ap / rho_i + av * u.viscosity;
-    for (var dz = 0u; dz < 3u; dz++) {
-        for (var dy = 0u; dy < 3u; dy++) {
-            let first = row_first(u, c, dy, dz);
-            for (var k = bstart[first]; k < bstart[first + 3u]; k++) {
-                let q = bpos[k];
-                let d = x - q.xyz;
-                let r2 = dot(d, d);
-                if (r2 < h2) {
-                    a -= spiky_grad(u, g, d, sqrt(r2)) * (q.w * p_i / (rho_i * rho_i));
-                }
-            }
-        }
+    neighbors!(boundary) {
+        a -= spiky_grad(u, g, d, sqrt(r2)) * (q.w * p_i / (rho_i * rho_i));
     }
     accel[i] = vec4<f32>(a, 0.0);
 }

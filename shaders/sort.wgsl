@@ -4,13 +4,6 @@
 // smaller index, so order[cell_start[c] + rank] = i equals the CPU's stable counting sort.
 // Reads: u, cell, slot, cell_start, tmp. Writes: tmp, order. CPU twin: cpu::sort.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(2) var<storage, read> cell: array<u32>;
-@group(0) @binding(3) var<storage, read> slot: array<u32>;
-@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(5) var<storage, read_write> tmp: array<u32>;
-@group(0) @binding(6) var<storage, read_write> order: array<u32>;
-
 @compute @workgroup_size(256)
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);

@@ -3,14 +3,6 @@
 // Dispatched only when gamma > 0. `set_accel` overwrites accel, `add_accel` adds to it (viscosity ran).
 // Reads: u, g, pos, cell_start, s.x, normal. Writes: accel. CPU twin: cpu::surface_tension.
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(5) var<storage, read> s: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> normal: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> accel: array<vec4<f32>>;
-
 // Akinci's cohesion spline C(r), support h (cpu::surface_tension::cohesion).
 fn cohesion(r: f32) -> f32 {
     let h = u.h;
@@ -33,22 +25,13 @@ fn tension(i: u32) -> vec3<f32> {
     let m = u.mass;
     let gamma = u.surface_tension;
     var a = vec3<f32>(0.0);
-    for (var dz = 0u; dz < 3u; dz++) {
-        for (var dy = 0u; dy < 3u; dy++) {
-            let first = row_first(u, c, dy, dz);
-            for (var j = cell_start[first]; j < cell_start[first + 3u]; j++) {
-                let d = x - pos[j].xyz;
-                let r2 = dot(d, d);
-                if (r2 < h2) {
-                    let r = sqrt(r2);
-                    if (j != i && r > 0.0) {
-                        let kij = 2.0 * u.rho0 / (rho_i + s[j].x);
-                        let coh = d * (-gamma * m * cohesion(r) / r);
-                        let curv = (ni - normal[j].xyz) * -gamma;
-                        a += (coh + curv) * kij;
-                    }
-                }
-            }
+    neighbors!(fluid) {
+        let r = sqrt(r2);
+        if (j != i && r > 0.0) {
+            let kij = 2.0 * u.rho0 / (rho_i + s[j].x);
+            let coh = d * (-gamma * m * cohesion(r) / r);
+            let curv = (ni - normal[j].xyz) * -gamma;
+            a += (coh + curv) * kij;
         }
     }
     return a;

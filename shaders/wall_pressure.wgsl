@@ -11,16 +11,6 @@
 // warm (kappa, kappa_v). Writes: bpr[k] (p_k / rho0^2, or its change), bapplied[k].
 // CPU twin: cpu::wall_pressure (+ the change bookkeeping of CpuSolver::apply).
 
-@group(0) @binding(0) var<uniform> u: SimUniforms;
-@group(0) @binding(1) var<uniform> g: GpuParams;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> bpos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> s: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> bpr: array<f32>;
-@group(0) @binding(7) var<storage, read> warm: array<vec2<f32>>;
-@group(0) @binding(8) var<storage, read_write> bapplied: array<f32>;
-
 const TOTAL_KAPPA: u32 = 0u;    // kappa / rho (density solve)
 const TOTAL_KAPPA_V: u32 = 1u;  // kappa_v / rho (divergence solve)
 const TOTAL_PR: u32 = 2u;       // s.z (WCSPH)
@@ -45,21 +35,12 @@ fn wall(b: u32, which: u32, gravity: bool) -> f32 {
     var sw = 0.0;
     var sp = 0.0;
     var sr = vec3<f32>(0.0);
-    for (var dz = 0u; dz < 3u; dz++) {
-        for (var dy = 0u; dy < 3u; dy++) {
-            let first = row_first(u, c, dy, dz);
-            for (var f = cell_start[first]; f < cell_start[first + 3u]; f++) {
-                let d = x - pos[f].xyz;
-                let r2 = dot(d, d);
-                if (r2 < h2) {
-                    let w = cubic_w(g, sqrt(r2));
-                    let rho = s[f].x;
-                    sw += w;
-                    sp += prt(f, which) * rho * rho * w;
-                    sr += d * (rho * w);
-                }
-            }
-        }
+    neighbors!(fluid) {
+        let w = cubic_w(g, sqrt(r2));
+        let rho = s[j].x;
+        sw += w;
+        sp += prt(j, which) * rho * rho * w;
+        sr += d * (rho * w);
     }
     let inv_rho0_2 = 1.0 / (u.rho0 * u.rho0);
     var grav = vec3<f32>(0.0);

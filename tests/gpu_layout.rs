@@ -3,15 +3,15 @@
 //! keeps each pipeline within 8 storage buffers with bindings that exist in its shader.
 
 use sph_fluid::gpu::layout::{Control, GpuObstacle, GpuParams, ScanParams};
-use sph_fluid::gpu::stages::{Bind, TABLE};
+use sph_fluid::gpu::stages::{self, Bind, TABLE};
 use sph_fluid::gpu::wgsl;
 use sph_fluid::solver::SimUniforms;
 
 #[test]
 fn every_stage_validates() {
     let mut bad = Vec::new();
-    for (name, src) in wgsl::FILES {
-        if let Err(e) = wgsl::validate(name, src) {
+    for (name, _) in wgsl::FILES {
+        if let Err(e) = wgsl::validate(name) {
             bad.push(format!("{name}: {e}"));
         }
     }
@@ -164,11 +164,75 @@ fn stage_table_within_default_limits() {
             r.key,
             r.entry
         );
-        for (b, _, _) in r.bindings {
+        for (_, _, res) in r.bindings {
             assert!(
-                src.contains(&format!("@binding({b})")),
-                "{}: binding {b} not declared",
+                stages::resource(res).is_some(),
+                "{}: resource `{res}` has no row in stages::RESOURCES",
                 r.key
+            );
+        }
+    }
+}
+
+/// The assembled stage files, validated, with their rows.
+fn assembled() -> Vec<(&'static str, naga::Module, naga::valid::ModuleInfo)> {
+    wgsl::FILES
+        .iter()
+        .map(|(name, _)| {
+            let (m, info) = wgsl::validate(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            (*name, m, info)
+        })
+        .collect()
+}
+
+#[test]
+fn every_binding_an_entry_point_uses_is_in_its_row() {
+    for (name, module, info) in assembled() {
+        for (k, ep) in module.entry_points.iter().enumerate() {
+            let uses = info.get_entry_point(k);
+            for (h, var) in module.global_variables.iter() {
+                let Some(b) = &var.binding else { continue };
+                if uses[h].is_empty() {
+                    continue;
+                }
+                for r in TABLE
+                    .iter()
+                    .filter(|r| r.file == name && r.entry == ep.name)
+                {
+                    assert!(
+                        r.bindings.iter().any(|x| x.0 == b.binding),
+                        "{name}: entry {} uses binding {} ({}) that row `{}` does not bind",
+                        ep.name,
+                        b.binding,
+                        var.name.as_deref().unwrap_or("?"),
+                        r.key
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn resource_bytes_match_the_wgsl_types() {
+    for (name, module, _) in assembled() {
+        for (_, var) in module.global_variables.iter() {
+            let Some(b) = &var.binding else { continue };
+            let res = TABLE
+                .iter()
+                .filter(|r| r.file == name)
+                .flat_map(|r| r.bindings.iter())
+                .find(|x| x.0 == b.binding)
+                .map(|x| x.2)
+                .expect("a generated binding comes from a row");
+            if wgsl::ATOMIC_VIEWS.contains(&(name, res.trim_end_matches('~'))) {
+                continue;
+            }
+            let wgsl_bytes = module.types[var.ty].inner.size(module.to_ctx());
+            assert_eq!(
+                u64::from(wgsl_bytes),
+                stages::elem_bytes(res),
+                "{name}: `{res}` is {wgsl_bytes} bytes per element in WGSL"
             );
         }
     }

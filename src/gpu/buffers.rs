@@ -21,14 +21,8 @@ pub fn range(b: &wgpu::Buffer, offset: u64, len: u64) -> wgpu::BindingResource<'
 /// The persistent arrays that move with the particles (ping-pong pairs).
 pub const PAIRS: [&str; 4] = ["pos", "vel", "id", "warm"];
 
-/// Bytes per element of every per-particle array, by resource name.
-pub fn elem_bytes(name: &str) -> u64 {
-    match name {
-        "pos" | "vel" | "s" | "accel" | "normal" => 16,
-        "warm" => 8,
-        _ => 4,
-    }
-}
+/// Bytes per element, by resource name: the one table in `gpu::stages::RESOURCES`.
+pub use super::stages::elem_bytes;
 
 /// All buffers of one solver.
 #[derive(Debug)]
@@ -102,22 +96,24 @@ impl Buffers {
         let nb = u64::from(s.boundary.max(1));
         let nc = u64::from(s.cells) + 1;
         let cand = u64::from(s.candidates.max(1));
+        // (name, elements, usage); sinks and candidates are two vec4 each
         let singles: [(&'static str, u64, wgpu::BufferUsages); 13] = [
-            ("cell_start", nc * 4, STORAGE),
-            ("bpos", nb * 16, STORAGE),
-            ("bstart", nc * 4, STORAGE),
-            ("bpr", nb * 4, STORAGE),
-            ("bapplied", nb * 4, STORAGE),
-            ("partials", cap.div_ceil(2048).max(1) * 4, STORAGE),
-            ("ctrl", 64, STORAGE),
-            ("args", 48, STORAGE.union(wgpu::BufferUsages::INDIRECT)),
-            ("obstacles", u64::from(s.obstacles.max(1)) * 48, STORAGE),
-            ("sinks", u64::from(s.sinks.max(1)) * 32, STORAGE),
-            ("cand", cand * 32, STORAGE),
-            ("cand_ok", cand * 4, STORAGE),
-            ("keep", (cap + 1) * 4, STORAGE),
+            ("cell_start", nc, STORAGE),
+            ("bpos", nb, STORAGE),
+            ("bstart", nc, STORAGE),
+            ("bpr", nb, STORAGE),
+            ("bapplied", nb, STORAGE),
+            ("partials", cap.div_ceil(2048).max(1), STORAGE),
+            ("ctrl", 1, STORAGE),
+            ("args", 1, STORAGE.union(wgpu::BufferUsages::INDIRECT)),
+            ("obstacles", u64::from(s.obstacles.max(1)), STORAGE),
+            ("sinks", u64::from(s.sinks.max(1)) * 2, STORAGE),
+            ("cand", cand * 2, STORAGE),
+            ("cand_ok", cand, STORAGE),
+            ("keep", cap + 1, STORAGE),
         ];
-        for (name, bytes, usage) in singles {
+        for (name, elems, usage) in singles {
+            let bytes = elems * elem_bytes(name);
             b.bytes += bytes;
             let buf = make(name, bytes, usage)?;
             b.single.insert(name, buf);
