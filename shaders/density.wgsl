@@ -4,12 +4,7 @@
 // capped scan for `seed`. Reads: u, g, pos (sorted), cell_start, bpos (sorted, w = Psi),
 // bstart, id. Writes: s[i] = (rho, 0, 0, 0), nbr[i]. CPU twin: cpu::density.
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let x = pos[i].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;

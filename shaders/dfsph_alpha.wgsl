@@ -5,12 +5,7 @@
 // Reads: u, g, pos, cell_start, bpos, bstart, s.x (rho). Writes: s.y (alpha), s.z (pr),
 // warm.y (kappa_v). CPU twin: cpu::dfsph_alpha (+ the warm start in cpu/mod.rs).
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let x = pos[i].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;

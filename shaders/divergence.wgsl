@@ -6,12 +6,7 @@
 // residual times dt / rho0. Reads: u, g, pos, cell_start, bpos, bstart, vel, nbr, s.x, s.y.
 // Writes: warm.y (kappa_v), s.z (pr), s.w (err). CPU twin: cpu::divergence.
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let x = pos[i].xyz;
     let vi = vel[i].xyz;
     let c = cell_coord(u, x);

@@ -141,12 +141,7 @@ fn sphere_within_walls(c: vec3<f32>, rad: f32, x: vec3<f32>, y: vec3<f32>, lo: v
     return r;
 }
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let v4 = vel[i];
     var v = v4.xyz;
     var f = 0u;

@@ -14,12 +14,7 @@ fn tait(rho: f32) -> f32 {
     return u.stiffness * (r4 * r2 * r - 1.0);
 }
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     var si = s[i];
     let rho = si.x;
     let rho0 = u.rho0;

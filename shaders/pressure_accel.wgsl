@@ -5,12 +5,7 @@
 // Reads: u, g, pos, cell_start, bpos, bstart, s.z (pr), bpr. Writes: vel.xyz (own index only),
 // amag (|a|). CPU twin: cpu::pressure_accel.
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let x = pos[i].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;

@@ -8,12 +8,7 @@ fn seed_pressure(rho: f32) -> f32 {
     return u.stiffness * max(rho - u.rho0, 0.0);
 }
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let x = pos[i].xyz;
     let vi = vel[i].xyz;
     let rho_i = s[i].x;

@@ -4,21 +4,11 @@
 // smaller index, so order[cell_start[c] + rank] = i equals the CPU's stable counting sort.
 // Reads: u, cell, slot, cell_start, tmp. Writes: tmp, order. CPU twin: cpu::sort.
 
-@compute @workgroup_size(256)
-fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(scatter) {
     tmp[cell_start[cell[i]] + slot[i]] = i;
 }
 
-@compute @workgroup_size(256)
-fn rank(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(rank) {
     let c = cell[i];
     let a = cell_start[c];
     let b = cell_start[c + 1u];

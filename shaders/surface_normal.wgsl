@@ -2,12 +2,7 @@
 // Dispatched only when surface tension is on. Reads: u, g, pos, cell_start, s.x.
 // Writes: normal. CPU twin: cpu::surface_normal.
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let x = pos[i].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;

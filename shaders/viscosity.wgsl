@@ -4,12 +4,7 @@
 // eps > 0. Reads: u, g, pos, cell_start, vel, s.x. Writes: accel (overwrites).
 // CPU twin: cpu::viscosity.
 
-@compute @workgroup_size(256)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if (i >= u.n) {
-        return;
-    }
+particle!(main) {
     let x = pos[i].xyz;
     let vi = vel[i].xyz;
     let c = cell_coord(u, x);

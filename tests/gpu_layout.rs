@@ -157,7 +157,7 @@ fn stage_table_within_default_limits() {
     for r in TABLE {
         let storage = r.bindings.iter().filter(|b| b.1 != Bind::Uniform).count();
         assert!(storage <= 8, "{} uses {storage} storage buffers", r.key);
-        let src = wgsl::file(r.file).expect("file");
+        let src = wgsl::source(r.file).expect("assembles");
         assert!(
             src.contains(&format!("fn {}(", r.entry)),
             "{}: no entry {}",
@@ -237,3 +237,4 @@ fn resource_bytes_match_the_wgsl_types() {
         }
     }
 }
+

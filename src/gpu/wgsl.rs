@@ -1,6 +1,7 @@
 //! WGSL sources embedded from `shaders/` and their assembly: `common.wgsl`, the stage file's
 //! binding declarations generated from `stages::TABLE` (each binding is declared once, there),
-//! and the stage file with its `neighbors!` blocks expanded into the one 27-cell loop. Naga
+//! and the stage file with its `neighbors!` blocks expanded into the one 27-cell loop and its
+//! `particle!` blocks into the one per-particle entry point. Naga
 //! reflection for the tests: struct layouts and offline validation of every assembled stage.
 
 use std::collections::BTreeMap;
@@ -176,26 +177,77 @@ for (var dz = 0u; dz < 3u; dz++) {
     }
 }";
 
-/// Expand every `neighbors!(kind) {` ... `}` block of a stage file (the closing `}` on its own
-/// line at the opening line's indentation) into [`NEIGHBOR_LOOP`], the body re-indented.
+/// `particle!(entry)`: an entry point with one thread per fluid particle `i < u.n`, its
+/// workgroup size from the file's rows in `stages::TABLE`.
+const PARTICLE_ENTRY: &str = "\
+@compute @workgroup_size($wg)
+fn $entry(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if (i >= u.n) {
+        return;
+    }
+    $body
+}";
+
+/// The template of a `name!(arg)` block: (template, `$` placeholders and their values).
+fn template(
+    file: &str,
+    name: &str,
+    arg: &str,
+) -> Result<(&'static str, Vec<(&'static str, String)>), String> {
+    if name == "particle" {
+        let mut sizes = stages::TABLE
+            .iter()
+            .filter(|r| r.file == file && r.entry == arg)
+            .map(|r| r.workgroup);
+        let wg = sizes
+            .next()
+            .ok_or_else(|| format!("no row of gpu::stages::TABLE has entry `{arg}`"))?;
+        if sizes.any(|w| w != wg) {
+            return Err(format!(
+                "the rows of entry `{arg}` disagree on the workgroup size"
+            ));
+        }
+        return Ok((
+            PARTICLE_ENTRY,
+            vec![("$entry", arg.to_string()), ("$wg", wg.to_string())],
+        ));
+    }
+    let &(_, i, start, d) = NEIGHBOR_KINDS
+        .iter()
+        .find(|k| k.0 == arg)
+        .ok_or_else(|| format!("unknown neighbour kind `{arg}` (fluid, boundary)"))?;
+    Ok((
+        NEIGHBOR_LOOP,
+        vec![
+            ("$start", start.to_string()),
+            ("$i", i.to_string()),
+            ("$d", d.join("\n")),
+        ],
+    ))
+}
+
+/// Expand every `neighbors!(kind) {` and `particle!(entry) {` block of a stage file (closed by
+/// `}` on its own line at the opening line's indentation) into [`NEIGHBOR_LOOP`] or
+/// [`PARTICLE_ENTRY`], the body re-indented and expanded in turn.
 pub fn expand(file: &str, src: &str) -> Result<String, String> {
     let mut out = String::with_capacity(src.len() * 2);
     let mut lines = src.lines().enumerate();
     while let Some((n, line)) = lines.next() {
         let t = line.trim_start();
-        let Some(rest) = t.strip_prefix("neighbors!(") else {
+        let Some((name, rest)) = ["neighbors", "particle"]
+            .iter()
+            .find_map(|m| Some((*m, t.strip_prefix(m)?.strip_prefix("!(")?)))
+        else {
             out.push_str(line);
             out.push('\n');
             continue;
         };
         let at = format!("{file}:{}", n + 1);
-        let kind = rest
+        let arg = rest
             .strip_suffix(") {")
-            .ok_or_else(|| format!("{at}: expected `neighbors!(kind) {{`"))?;
-        let &(_, i, start, d) = NEIGHBOR_KINDS
-            .iter()
-            .find(|k| k.0 == kind)
-            .ok_or_else(|| format!("{at}: unknown neighbour kind `{kind}` (fluid, boundary)"))?;
+            .ok_or_else(|| format!("{at}: expected `{name}!(...) {{`"))?;
+        let (tpl, fills) = template(file, name, arg).map_err(|e| format!("{at}: {e}"))?;
         let indent = &line[..line.len() - t.len()];
         let close = format!("{indent}}}");
         let inner = format!("{indent}    ");
@@ -203,23 +255,27 @@ pub fn expand(file: &str, src: &str) -> Result<String, String> {
         loop {
             let (_, l) = lines
                 .next()
-                .ok_or_else(|| format!("{at}: `neighbors!` block not closed by `{close}`"))?;
+                .ok_or_else(|| format!("{at}: `{name}!` block not closed by `{close}`"))?;
             if l.trim_end() == close {
                 break;
             }
             if !l.trim().is_empty() && !l.starts_with(&inner) {
-                return Err(format!("{at}: `neighbors!` body must be indented under it"));
+                return Err(format!("{at}: a `{name}!` body must be indented under it"));
             }
             body.push(l.get(inner.len()..).unwrap_or(""));
         }
-        for tl in NEIGHBOR_LOOP.lines() {
+        let inner_text = expand(file, &body.join("\n"))?;
+        let body: Vec<&str> = inner_text.lines().collect();
+        for tl in tpl.lines() {
             let tt = tl.trim_start();
             let pad = format!("{indent}{}", &tl[..tl.len() - tt.len()]);
-            let filled = [tt.replace("$start", start).replace("$i", i)];
+            let filled = fills
+                .iter()
+                .fold(tt.to_string(), |a, (k, v)| a.replace(k, v));
             let block: Vec<&str> = match tt {
-                "$d" => d.to_vec(),
                 "$body" => body.clone(),
-                _ => filled.iter().map(String::as_str).collect(),
+                "" => vec![""],
+                _ => filled.lines().collect(),
             };
             for b in block {
                 if !b.is_empty() {
@@ -234,15 +290,15 @@ pub fn expand(file: &str, src: &str) -> Result<String, String> {
 }
 
 /// The parts `GpuContext::create_shader` concatenates for stage file `name`: common.wgsl, the
-/// generated bindings, and the file with its neighbour loops expanded (named `name` when it
-/// has none, so compiler lines are the file's own).
+/// generated bindings, and the file with its `neighbors!` / `particle!` blocks expanded (named
+/// `name` when it has none, so compiler lines are the file's own).
 pub fn assemble(name: &str) -> Result<Vec<(String, String)>, String> {
     let src = file(name).ok_or_else(|| format!("missing shader file {name}"))?;
     let body = expand(name, src)?;
     let body_name = if body.trim_end() == src.trim_end() {
         name.to_string()
     } else {
-        format!("{name}, neighbors! expanded")
+        format!("{name}, expanded")
     };
     Ok(vec![
         ("common.wgsl".into(), COMMON.into()),
