@@ -237,4 +237,3 @@ fn resource_bytes_match_the_wgsl_types() {
         }
     }
 }
-

@@ -163,7 +163,7 @@ const NEIGHBOR_KINDS: &[Neighbors] = &[
 /// 3 consecutive cells, each one contiguous range `start[first]..start[first + 3]` (grid.rs
 /// `ranges`); the body runs for every neighbour with `d = x - x_nbr` and `r2 = |d|^2 < h2`.
 /// Needs `x`, `c` and `h2` in scope.
-const NEIGHBOR_LOOP: &str = "\
+pub const NEIGHBOR_LOOP: &str = "\
 for (var dz = 0u; dz < 3u; dz++) {
     for (var dy = 0u; dy < 3u; dy++) {
         let first = row_first(u, c, dy, dz);
@@ -179,7 +179,7 @@ for (var dz = 0u; dz < 3u; dz++) {
 
 /// `particle!(entry)`: an entry point with one thread per fluid particle `i < u.n`, its
 /// workgroup size from the file's rows in `stages::TABLE`.
-const PARTICLE_ENTRY: &str = "\
+pub const PARTICLE_ENTRY: &str = "\
 @compute @workgroup_size($wg)
 fn $entry(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -189,12 +189,11 @@ fn $entry(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     $body
 }";
 
-/// The template of a `name!(arg)` block: (template, `$` placeholders and their values).
-fn template(
-    file: &str,
-    name: &str,
-    arg: &str,
-) -> Result<(&'static str, Vec<(&'static str, String)>), String> {
+/// A template and the values of its `$` placeholders.
+type Filled = (&'static str, Vec<(&'static str, String)>);
+
+/// The template of a `name!(arg)` block in `file`.
+fn template(file: &str, name: &str, arg: &str) -> Result<Filled, String> {
     if name == "particle" {
         let mut sizes = stages::TABLE
             .iter()
