@@ -10,15 +10,8 @@ use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use std::sync::mpsc;
 
-/// Bytes per particle of a frame snapshot: pos, vel, id, warm, s, nbr.
-pub(super) const FRAME_FIELDS: [(&str, u64); 6] = [
-    ("pos", 16),
-    ("vel", 16),
-    ("id", 4),
-    ("warm", 8),
-    ("s", 16),
-    ("nbr", 4),
-];
+/// The fields of a frame snapshot, in its layout (each `capacity` elements of the resource's size).
+pub(super) const FRAME_FIELDS: [&str; 6] = ["pos", "vel", "id", "warm", "s", "nbr"];
 
 #[derive(Debug)]
 pub(super) struct Snapshot {
@@ -52,7 +45,7 @@ impl GpuSolver {
 
     pub(super) fn snapshot_slot(&mut self) -> GpuResult<usize> {
         if self.snapshots.is_empty() {
-            let bytes: u64 = FRAME_FIELDS.iter().map(|(_, b)| b).sum::<u64>()
+            let bytes: u64 = FRAME_FIELDS.iter().map(|f| elem_bytes(f)).sum::<u64>()
                 * u64::from(self.sizes.capacity.max(1));
             for k in 0..2 {
                 let buf = self.ctx.create_buffer(
@@ -101,7 +94,8 @@ impl GpuSolver {
     ) -> GpuResult<()> {
         let cap = u64::from(self.sizes.capacity.max(1));
         let mut off = 0;
-        for (name, b) in FRAME_FIELDS {
+        for name in FRAME_FIELDS {
+            let b = elem_bytes(name);
             let src = self.buffer(name)?;
             let bytes = u64::from(n) * b;
             if bytes > 0 {
@@ -152,17 +146,19 @@ impl GpuSolver {
                 .map_err(|e| map_err(e.to_string()))?;
             let bytes: &[u8] = &view;
             let mut off = 0usize;
-            let mut field = |b: usize| {
+            // the fields in FRAME_FIELDS order
+            let mut field = |name: &str| {
+                let b = elem_bytes(name) as usize;
                 let s = &bytes[off..off + n * b];
                 off += cap * b;
                 s
             };
-            let pos: Vec<Vec4> = bytemuck::pod_collect_to_vec(field(16));
-            let vel: Vec<Vec4> = bytemuck::pod_collect_to_vec(field(16));
-            let id: Vec<u32> = bytemuck::pod_collect_to_vec(field(4));
-            let warm: Vec<[f32; 2]> = bytemuck::pod_collect_to_vec(field(8));
-            let s: Vec<Vec4> = bytemuck::pod_collect_to_vec(field(16));
-            let nbr: Vec<u32> = bytemuck::pod_collect_to_vec(field(4));
+            let pos: Vec<Vec4> = bytemuck::pod_collect_to_vec(field("pos"));
+            let vel: Vec<Vec4> = bytemuck::pod_collect_to_vec(field("vel"));
+            let id: Vec<u32> = bytemuck::pod_collect_to_vec(field("id"));
+            let warm: Vec<[f32; 2]> = bytemuck::pod_collect_to_vec(field("warm"));
+            let s: Vec<Vec4> = bytemuck::pod_collect_to_vec(field("s"));
+            let nbr: Vec<u32> = bytemuck::pod_collect_to_vec(field("nbr"));
             out.n = n;
             out.pos = pos.iter().map(|p| p.truncate().extend(0.0)).collect();
             out.vel = vel.iter().map(|v| v.truncate().extend(0.0)).collect();
