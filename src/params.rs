@@ -1,9 +1,14 @@
 //! `FluidParams`: every fluid property and solver setting, declared once.
 //!
-//! Each parameter is one row of the `fluid_params!` invocation below: name, type, unit, default,
+//! Each parameter is one row of the `param_table!` invocation below: name, type, unit, default,
 //! range, one-line description and whether it may change while the solver runs. The same rows
 //! generate the struct, its `Default`, the static [`ParamSpec`] table (which later feeds the ROS 2
-//! parameter descriptors), name-based `get`/`set` and the range checks of [`FluidParams::validate`].
+//! parameter descriptors), name-based `get`/`assign` and the range checks of
+//! [`FluidParams::validate`]. The node's own settings (`ros::settings`) use the same macro.
+//!
+//! A value is range-checked once, where it comes in ([`ParamRange::check`], called by
+//! [`FluidParams::set`] here and by the ROS parameter services for `ros2 param set`); from there on
+//! it travels typed ([`ValidParams`]) and nothing checks it again.
 //!
 //! Reads: nothing. Writes: nothing. Owned by the scene (overrides) and the solver (live values).
 
@@ -48,6 +53,50 @@ pub enum ParamRange {
     },
     /// One of a fixed list of strings.
     Choices(&'static [&'static str]),
+}
+
+/// How a value broke its [`ParamRange`]: which element (for arrays) and the offending value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    /// The element of an array value, `None` for a scalar.
+    pub index: Option<usize>,
+    /// The offending value (the element for arrays), as text.
+    pub value: String,
+}
+
+impl ParamRange {
+    /// The one range check of every parameter value: finiteness of doubles, intervals (on every
+    /// element of an array) and choices. Type mismatches are not range violations (they pass).
+    pub fn check(&self, v: &ParamValue) -> Result<(), Violation> {
+        let float_ok = |x: f64| {
+            x.is_finite()
+                && match *self {
+                    ParamRange::Float { min, max } => x >= min && x <= max,
+                    _ => true,
+                }
+        };
+        let bad = |index, value: String| Err(Violation { index, value });
+        match (self, v) {
+            (_, ParamValue::Double(x)) if !float_ok(*x) => bad(None, x.to_string()),
+            (_, ParamValue::DoubleArray(xs)) => match xs.iter().position(|&x| !float_ok(x)) {
+                Some(i) => bad(Some(i), xs[i].to_string()),
+                None => Ok(()),
+            },
+            (ParamRange::Int { min, max }, ParamValue::Integer(x)) if x < min || x > max => {
+                bad(None, x.to_string())
+            }
+            (ParamRange::Choices(c), ParamValue::String(s)) if !c.contains(&s.as_str()) => {
+                bad(None, s.clone())
+            }
+            (ParamRange::Choices(c), ParamValue::StringArray(xs)) => {
+                match xs.iter().position(|s| !c.contains(&s.as_str())) {
+                    Some(i) => bad(Some(i), xs[i].clone()),
+                    None => Ok(()),
+                }
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
 impl fmt::Display for ParamRange {
@@ -164,21 +213,11 @@ pub enum ParamError {
     ReadOnly(String),
 }
 
-/// Conversion between a field's Rust type and a [`ParamValue`].
-trait ParamField: Sized {
+/// Conversion between a field's Rust type and a [`ParamValue`] (used by [`param_table!`]).
+pub(crate) trait ParamField: Sized {
     const KIND: ParamKind;
     fn to_value(&self) -> ParamValue;
     fn from_value(v: &ParamValue) -> Option<Self>;
-    /// Checks finiteness and range, returning the offending value as text.
-    fn check(&self, range: &ParamRange) -> Result<(), String>;
-}
-
-fn float_in(v: f64, range: &ParamRange) -> bool {
-    v.is_finite()
-        && match range {
-            ParamRange::Float { min, max } => v >= *min && v <= *max,
-            _ => true,
-        }
 }
 
 impl ParamField for f64 {
@@ -194,13 +233,6 @@ impl ParamField for f64 {
             _ => None,
         }
     }
-    fn check(&self, range: &ParamRange) -> Result<(), String> {
-        if float_in(*self, range) {
-            Ok(())
-        } else {
-            Err(self.to_string())
-        }
-    }
 }
 
 impl ParamField for i64 {
@@ -214,10 +246,18 @@ impl ParamField for i64 {
             _ => None,
         }
     }
-    fn check(&self, range: &ParamRange) -> Result<(), String> {
-        match range {
-            ParamRange::Int { min, max } if *self < *min || *self > *max => Err(self.to_string()),
-            _ => Ok(()),
+}
+
+/// Counts and sizes: an `int64` parameter whose range starts at 0.
+impl ParamField for usize {
+    const KIND: ParamKind = ParamKind::Integer;
+    fn to_value(&self) -> ParamValue {
+        ParamValue::Integer(i64::try_from(*self).unwrap_or(i64::MAX))
+    }
+    fn from_value(v: &ParamValue) -> Option<Self> {
+        match v {
+            ParamValue::Integer(i) => usize::try_from(*i).ok(),
+            _ => None,
         }
     }
 }
@@ -233,9 +273,6 @@ impl ParamField for bool {
             _ => None,
         }
     }
-    fn check(&self, _: &ParamRange) -> Result<(), String> {
-        Ok(())
-    }
 }
 
 impl ParamField for String {
@@ -249,10 +286,17 @@ impl ParamField for String {
             _ => None,
         }
     }
-    fn check(&self, range: &ParamRange) -> Result<(), String> {
-        match range {
-            ParamRange::Choices(c) if !c.contains(&self.as_str()) => Err(format!("{self:?}")),
-            _ => Ok(()),
+}
+
+impl ParamField for Vec<String> {
+    const KIND: ParamKind = ParamKind::StringArray;
+    fn to_value(&self) -> ParamValue {
+        ParamValue::StringArray(self.clone())
+    }
+    fn from_value(v: &ParamValue) -> Option<Self> {
+        match v {
+            ParamValue::StringArray(a) => Some(a.clone()),
+            _ => None,
         }
     }
 }
@@ -265,15 +309,7 @@ impl ParamField for [f64; 3] {
     fn from_value(v: &ParamValue) -> Option<Self> {
         match v {
             ParamValue::DoubleArray(a) if a.len() == 3 => Some([a[0], a[1], a[2]]),
-            ParamValue::StringArray(_) => None,
             _ => None,
-        }
-    }
-    fn check(&self, range: &ParamRange) -> Result<(), String> {
-        if self.iter().all(|x| float_in(*x, range)) {
-            Ok(())
-        } else {
-            Err(format!("{self:?}"))
         }
     }
 }
@@ -320,85 +356,103 @@ impl fmt::Display for Method {
     }
 }
 
-macro_rules! fluid_params {
-    ($( $(#[$doc:meta])* $field:ident : $ty:ty = $default:expr, unit $unit:literal, range $range:expr,
-        runtime $runtime:literal, $desc:literal; )*) => {
-        /// Every fluid property and solver setting. See the module docs; one row per parameter.
-        #[derive(Debug, Clone, PartialEq, Serialize)]
-        pub struct FluidParams {
+/// The name of a row (the field's name, or the given dotted name: `qos.depth`), and the text of
+/// its default (the expression, or the `shown` text).
+macro_rules! param_name {
+    ($field:ident) => {
+        stringify!($field)
+    };
+    ($field:ident $name:literal) => {
+        $name
+    };
+    (@default $default:expr) => {
+        stringify!($default)
+    };
+    (@default $default:expr, $shown:literal) => {
+        $shown
+    };
+}
+pub(crate) use param_name;
+
+/// A parameter table: one row per parameter (field, optional ROS name, type, default, unit,
+/// range, runtime flag, description) generates the struct, its `Default`, the static
+/// [`ParamSpec`] table and the name-based `get`, `assign` and `check_ranges`. Used for
+/// [`FluidParams`] and the node's `NodeSettings`.
+macro_rules! param_table {
+    ($(#[$smeta:meta])* pub struct $name:ident in $table:ident {
+        $( $(#[$doc:meta])* $field:ident $(as $pname:literal)? : $ty:ty = $default:expr,
+           $(shown $shown:literal,)? unit $unit:literal, range $range:expr, runtime $runtime:literal, $desc:literal; )*
+    }) => {
+        $(#[$smeta])*
+        pub struct $name {
             $( $(#[$doc])* #[doc = $desc] pub $field: $ty, )*
         }
 
-        impl Default for FluidParams {
+        impl Default for $name {
+            // `try_into`: a count's default is an integer literal, which only converts fallibly.
+            #[allow(clippy::unnecessary_fallible_conversions)]
             fn default() -> Self {
-                FluidParams { $( $field: $default.into(), )* }
+                $name { $( $field: $default.try_into().expect("a default fits its field"), )* }
             }
         }
 
         /// The parameter table, in declaration order.
-        pub static FLUID_PARAMS: &[ParamSpec] = &[
-            $( ParamSpec {
-                name: stringify!($field),
-                kind: <$ty as ParamField>::KIND,
+        pub static $table: &[$crate::params::ParamSpec] = &[
+            $( $crate::params::ParamSpec {
+                name: $crate::params::param_name!($field $($pname)?),
+                kind: <$ty as $crate::params::ParamField>::KIND,
                 unit: $unit,
                 description: $desc,
                 range: $range,
                 runtime: $runtime,
-                default: stringify!($default),
+                default: $crate::params::param_name!(@default $default $(, $shown)?),
             }, )*
         ];
 
-        impl FluidParams {
+        impl $name {
             /// The current value of a parameter by name.
-            pub fn get(&self, name: &str) -> Option<ParamValue> {
-                match name {
-                    $( stringify!($field) => Some(ParamField::to_value(&self.$field)), )*
-                    _ => None,
-                }
-            }
-
-            /// Sets one parameter by name, checking its type and range (not cross-parameter
-            /// contradictions: see [`FluidParams::validate`]). On error `self` is unchanged.
-            pub fn set(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-                match name {
-                    $( stringify!($field) => {
-                        let spec = Self::spec(name).expect("every field has a table row");
-                        let v = <$ty as ParamField>::from_value(value).ok_or_else(|| ParamError::WrongType {
-                            name: name.to_string(),
-                            expected: spec.kind,
-                            got: value.to_string(),
-                            got_kind: value.kind(),
-                        })?;
-                        v.check(&spec.range).map_err(|value| ParamError::OutOfRange {
-                            name: name.to_string(),
-                            value,
-                            range: spec.range.to_string(),
-                        })?;
-                        self.$field = v;
-                        Ok(())
-                    } )*
-                    _ => Err(ParamError::Unknown(name.to_string())),
-                }
-            }
-
-            fn check_ranges(&self) -> Result<(), ParamError> {
-                $( {
-                    let spec = Self::spec(stringify!($field)).expect("every field has a table row");
-                    ParamField::check(&self.$field, &spec.range).map_err(|value| ParamError::OutOfRange {
-                        name: spec.name.to_string(),
-                        value,
-                        range: spec.range.to_string(),
-                    })?;
+            pub fn get(&self, name: &str) -> Option<$crate::params::ParamValue> {
+                $( if name == $crate::params::param_name!($field $($pname)?) {
+                    return Some($crate::params::ParamField::to_value(&self.$field));
                 } )*
+                None
+            }
+
+            /// Sets one parameter by name, converting its type only: the value has passed its
+            /// range check already (the one check, [`ParamRange::check`](crate::params::ParamRange::check),
+            /// made where the value came in). On error `self` is unchanged.
+            pub fn assign(
+                &mut self,
+                name: &str,
+                value: &$crate::params::ParamValue,
+            ) -> Result<(), $crate::params::ParamError> {
+                $( if name == $crate::params::param_name!($field $($pname)?) {
+                    self.$field = <$ty as $crate::params::ParamField>::from_value(value)
+                        .ok_or_else(|| $crate::params::ParamError::wrong_type(name, <$ty as $crate::params::ParamField>::KIND, value))?;
+                    return Ok(());
+                } )*
+                Err($crate::params::ParamError::Unknown(name.to_string()))
+            }
+
+            /// Every value against its row's range (for values that did not come in one by one).
+            pub fn check_ranges(&self) -> Result<(), $crate::params::ParamError> {
+                for spec in $table {
+                    let v = self.get(spec.name).expect("every row is readable");
+                    $crate::params::ParamError::check(spec, &v)?;
+                }
                 Ok(())
             }
         }
     };
 }
+pub(crate) use param_table;
 
 const SOLVERS: &[&str] = Method::NAMES;
 
-fluid_params! {
+param_table! {
+    /// Every fluid property and solver setting. See the module docs; one row per parameter.
+    #[derive(Debug, Clone, PartialEq, Serialize)]
+    pub struct FluidParams in FLUID_PARAMS {
     solver: String = "dfsph", unit "", range ParamRange::Choices(SOLVERS), runtime true,
         "Pressure solver: dfsph (incompressible, default), wcsph (weakly compressible, Tait) or seed (the 2016 baseline)";
     particle_spacing: f64 = 0.01, unit "m", range ParamRange::Float { min: 1e-4, max: 1.0 }, runtime false,
@@ -406,7 +460,7 @@ fluid_params! {
     rest_density: f64 = 1000.0, unit "kg/m^3", range ParamRange::Float { min: 1.0, max: 20000.0 }, runtime false,
         "Rest density rho0 of the liquid";
     viscosity: f64 = 1.0e-6, unit "m^2/s", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
-        "Kinematic viscosity nu (Morris 1997 laminar term); 0 skips the viscosity pass";
+        "Kinematic viscosity nu (Morris 1997 laminar term), added to the artificial viscosity; the viscosity pass runs while their sum or xsph is above 0, so with artificial_viscosity on (the default) 0 does not skip it";
     artificial_viscosity: f64 = 0.05, unit "1", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
         "Monaghan artificial viscosity alpha for dfsph and wcsph, added to nu as alpha h c0 / 10 (c0: the WCSPH speed of sound, derived from the scene for both); it vanishes with h; 0 = off";
     xsph: f64 = 0.0, unit "1", range ParamRange::Float { min: 0.0, max: 1.0 }, runtime true,
@@ -439,6 +493,28 @@ fluid_params! {
         "Clamp on particle speed, counted when it fires; 0 = off";
     time_scale: f64 = 1.0, unit "1", range ParamRange::Float { min: 0.001, max: 100.0 }, runtime true,
         "Real-time factor: simulated seconds per wall second in the node";
+    }
+}
+
+impl ParamError {
+    /// The value has the wrong type for its row.
+    pub(crate) fn wrong_type(name: &str, expected: ParamKind, got: &ParamValue) -> ParamError {
+        ParamError::WrongType {
+            name: name.to_string(),
+            expected,
+            got: got.to_string(),
+            got_kind: got.kind(),
+        }
+    }
+
+    /// [`ParamRange::check`] of `v` against its row, as a [`ParamError`].
+    pub(crate) fn check(spec: &ParamSpec, v: &ParamValue) -> Result<(), ParamError> {
+        spec.range.check(v).map_err(|_| ParamError::OutOfRange {
+            name: spec.name.to_string(),
+            value: v.to_string(),
+            range: spec.range.to_string(),
+        })
+    }
 }
 
 impl FluidParams {
@@ -453,9 +529,26 @@ impl FluidParams {
         Method::parse(&self.solver).unwrap_or(Method::Dfsph)
     }
 
+    /// Sets one parameter by name, checking its type and range (not cross-parameter
+    /// contradictions: see [`FluidParams::validate`]). On error `self` is unchanged.
+    pub fn set(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+        let spec = Self::spec(name).ok_or_else(|| ParamError::Unknown(name.to_string()))?;
+        // Typed first, so that an integer given for a double meets the double's range.
+        let mut next = self.clone();
+        next.assign(name, value)?;
+        ParamError::check(spec, &next.get(name).expect("every row is readable"))?;
+        *self = next;
+        Ok(())
+    }
+
     /// Checks every range, NaN, and contradictions between parameters.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.check_ranges()?;
+        self.check_relations()
+    }
+
+    /// The contradictions between parameters (their ranges are checked where they come in).
+    pub fn check_relations(&self) -> Result<(), ParamError> {
         if self.dt_min > self.dt_max {
             return Err(ParamError::Contradiction(format!(
                 "dt_min = {} s is larger than dt_max = {} s",
@@ -471,25 +564,37 @@ impl FluidParams {
         Ok(())
     }
 
-    /// Applies a batch of changes all-or-nothing: every value is checked, then the result is
-    /// validated as a whole; on any error `self` is unchanged. With `running`, read-only
-    /// parameters are rejected.
+    /// Applies a batch of changes all-or-nothing: every value is checked ([`FluidParams::set`]),
+    /// then the contradictions of the result; on any error `self` is unchanged. With `running`,
+    /// read-only parameters are rejected.
     pub fn set_many(
         &mut self,
         changes: &[(String, ParamValue)],
         running: bool,
     ) -> Result<(), ParamError> {
+        let next = self.with_changes(changes, running, FluidParams::set)?;
+        *self = next.0;
+        Ok(())
+    }
+
+    /// `self` with `changes` applied by `put` (checked or not), read-only rules and
+    /// contradictions checked.
+    fn with_changes(
+        &self,
+        changes: &[(String, ParamValue)],
+        running: bool,
+        put: fn(&mut FluidParams, &str, &ParamValue) -> Result<(), ParamError>,
+    ) -> Result<ValidParams, ParamError> {
         let mut next = self.clone();
         for (name, value) in changes {
             let spec = Self::spec(name).ok_or_else(|| ParamError::Unknown(name.clone()))?;
             if running && !spec.runtime {
                 return Err(ParamError::ReadOnly(name.clone()));
             }
-            next.set(name, value)?;
+            put(&mut next, name, value)?;
         }
-        next.validate()?;
-        *self = next;
-        Ok(())
+        next.check_relations()?;
+        Ok(ValidParams(next))
     }
 
     /// Builds parameters from a YAML/JSON-like map of overrides (the scene's `params:` block).
@@ -506,6 +611,61 @@ impl FluidParams {
             self.gravity[1] as f32,
             self.gravity[2] as f32,
         )
+    }
+}
+
+/// Fluid parameters that passed their checks, as they travel from where they came in (the
+/// parameter store, a scene) to the solver: nothing downstream checks them again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidParams(FluidParams);
+
+impl ValidParams {
+    /// Checks every value and contradiction of `p` (for parameters not built change by change).
+    pub fn new(p: FluidParams) -> Result<ValidParams, ParamError> {
+        p.validate()?;
+        Ok(ValidParams(p))
+    }
+
+    /// These parameters with `changes` whose values passed [`ParamRange::check`] where they came
+    /// in (the ROS parameter services): converts their types, applies the read-only rule under
+    /// `running` and checks the contradictions; no range is checked twice.
+    pub fn with_checked(
+        &self,
+        changes: &[(String, ParamValue)],
+        running: bool,
+    ) -> Result<ValidParams, ParamError> {
+        self.0.with_changes(changes, running, FluidParams::assign)
+    }
+
+    /// The parameters.
+    pub fn into_inner(self) -> FluidParams {
+        self.0
+    }
+}
+
+impl std::ops::Deref for ValidParams {
+    type Target = FluidParams;
+    fn deref(&self) -> &FluidParams {
+        &self.0
+    }
+}
+
+/// What `Simulation::set_params` takes: checked parameters ([`ValidParams`], used as they are)
+/// or a list of named changes (checked here, like [`FluidParams::set_many`] while running).
+pub trait ParamUpdate {
+    /// The parameters after the update of `current`.
+    fn apply_to(self, current: &FluidParams) -> Result<ValidParams, ParamError>;
+}
+
+impl ParamUpdate for ValidParams {
+    fn apply_to(self, _: &FluidParams) -> Result<ValidParams, ParamError> {
+        Ok(self)
+    }
+}
+
+impl<T: AsRef<[(String, ParamValue)]> + ?Sized> ParamUpdate for &T {
+    fn apply_to(self, current: &FluidParams) -> Result<ValidParams, ParamError> {
+        current.with_changes(self.as_ref(), true, FluidParams::set)
     }
 }
 

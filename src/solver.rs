@@ -8,7 +8,7 @@
 use crate::cpu::CpuSolver;
 use crate::emit::{Emitter, EmitterDef, SinkDef};
 use crate::grid::Grid;
-use crate::params::{FluidParams, Method, ParamError, ParamValue};
+use crate::params::{FluidParams, Method, ParamError};
 use crate::particles::Particles;
 use crate::scene::{Obstacle, Scene};
 use bytemuck::{Pod, Zeroable};
@@ -635,9 +635,12 @@ impl Simulation {
 
     /// Applies parameter changes all-or-nothing (between steps). Read-only parameters are
     /// rejected; on error nothing changes.
-    pub fn set_params(&mut self, changes: &[(String, ParamValue)]) -> Result<(), ParamError> {
+    pub fn set_params(
+        &mut self,
+        changes: impl crate::params::ParamUpdate,
+    ) -> Result<(), ParamError> {
         let before = self.params.method();
-        self.params.set_many(changes, true)?;
+        self.params = changes.apply_to(&self.params)?.into_inner();
         self.derive_constants();
         let after = self.params.method();
         if before != after {

@@ -11,7 +11,8 @@
 //!                 └─► /diagnostics (1 Hz)
 //! ```
 //! Modules: [`args`] (`--ros-args`, params files), [`msgs`] (serde twins of the interfaces),
-//! [`point_cloud`], [`parameters`] (the six services), [`store`] (what they serve),
+//! [`point_cloud`], [`parameters`] (the six services), [`store`] (what they serve: [`settings`],
+//! [`dynamic`] emitters and sinks, [`params_file`]),
 //! [`services`] (reset, pause, emitters), [`solver_thread`], [`record`] (rosbag2 MCAP),
 //! [`logging`] (`/rosout`), [`node`].
 //!
@@ -19,12 +20,19 @@
 //! the Kilted rclpy wheels, and nothing the node uses differs on the wire from Jazzy.
 
 pub mod args;
+pub mod clock;
+pub mod config;
+pub mod discovery;
+pub mod dynamic;
 pub mod logging;
 pub mod msgs;
 pub mod node;
 pub mod parameters;
+pub mod params_file;
 pub mod point_cloud;
+pub mod publishers;
 pub mod record;
 pub mod services;
+pub mod settings;
 pub mod solver_thread;
 pub mod store;

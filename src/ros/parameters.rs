@@ -424,57 +424,34 @@ fn unit_suffix(decl: &Decl) -> String {
     unit(decl).map_or(String::new(), |u| format!(" {u}"))
 }
 
-/// Range/choice check of a typed value.
+/// The range check of a ROS parameter value ([`ParamRange::check`], the one range check),
+/// with the reason a ROS user reads.
 pub fn check_range(decl: &Decl, v: &ParamValue) -> Result<(), String> {
-    let float_ok = |x: f64, min: f64, max: f64| x.is_finite() && x >= min && x <= max;
-    match (decl.range, v) {
-        (ParamRange::Float { min, max }, ParamValue::Double(x)) if !float_ok(*x, min, max) => {
-            Err(format!(
-                "parameter '{}' = {x} is out of range [{min}, {max}]{}",
-                decl.name,
-                unit_suffix(decl)
-            ))
-        }
-        (ParamRange::Float { min, max }, ParamValue::DoubleArray(xs)) => {
-            match xs.iter().position(|&x| !float_ok(x, min, max)) {
-                Some(i) => Err(format!(
-                    "parameter '{}'[{i}] = {} is out of range [{min}, {max}]{}",
-                    decl.name,
-                    xs[i],
-                    unit_suffix(decl)
-                )),
-                None => Ok(()),
-            }
-        }
-        (ParamRange::Int { min, max }, ParamValue::Integer(x)) if *x < min || *x > max => {
-            Err(format!(
-                "parameter '{}' = {x} is out of range [{min}, {max}]{}",
-                decl.name,
-                unit_suffix(decl)
-            ))
-        }
-        (ParamRange::Choices(choices), ParamValue::String(s)) if !choices.contains(&s.as_str()) => {
-            Err(format!(
-                "parameter '{}' = '{s}' is not one of: {}",
-                decl.name,
-                choices.join(", ")
-            ))
-        }
-        (ParamRange::Choices(choices), ParamValue::StringArray(xs)) => {
-            match xs.iter().find(|s| !choices.contains(&s.as_str())) {
-                Some(bad) => Err(format!(
-                    "parameter '{}' element '{bad}' is not one of: {}",
-                    decl.name,
-                    choices.join(", ")
-                )),
-                None => Ok(()),
-            }
-        }
-        (_, ParamValue::Double(x)) if !x.is_finite() => {
-            Err(format!("parameter '{}' must be finite, got {x}", decl.name))
-        }
-        _ => Ok(()),
-    }
+    let Err(bad) = decl.range.check(v) else {
+        return Ok(());
+    };
+    let name = &decl.name;
+    let at = bad.index.map_or(String::new(), |i| format!("[{i}]"));
+    let value = &bad.value;
+    Err(match decl.range {
+        ParamRange::Float { min, max } => format!(
+            "parameter '{name}'{at} = {value} is out of range [{min}, {max}]{}",
+            unit_suffix(decl)
+        ),
+        ParamRange::Int { min, max } => format!(
+            "parameter '{name}' = {value} is out of range [{min}, {max}]{}",
+            unit_suffix(decl)
+        ),
+        ParamRange::Choices(choices) if bad.index.is_some() => format!(
+            "parameter '{name}' element '{value}' is not one of: {}",
+            choices.join(", ")
+        ),
+        ParamRange::Choices(choices) => format!(
+            "parameter '{name}' = '{value}' is not one of: {}",
+            choices.join(", ")
+        ),
+        ParamRange::None => format!("parameter '{name}'{at} must be finite, got {value}"),
+    })
 }
 
 /// The rcl_interfaces descriptor of a declaration. The unit goes into the description as

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError};
 use std::time::{Duration, Instant};
 
-use crate::ros::store::Effect;
+use crate::ros::store::{Effect, NodeSettings};
 use crate::solver::{Frame, Simulation, StepStats};
 
 /// A reply to a control command: Ok(message) or Err(reason).
@@ -64,13 +64,6 @@ pub struct Snapshot {
     /// Wall seconds since the solver loop started or the last reset went through (the span
     /// over which `frame.t` was simulated).
     pub wall_s: f64,
-}
-
-/// Pacing settings the node can change.
-#[derive(Debug, Clone, Copy)]
-pub struct Pacing {
-    /// Snapshot rate (Hz): the publish rate.
-    pub rate_hz: f64,
 }
 
 struct Loop {
@@ -139,7 +132,7 @@ impl Loop {
 
     fn apply(&mut self, e: Effect) {
         let r = match e {
-            Effect::Fluid(changes) => self.sim.set_params(&changes).map_err(|e| e.to_string()),
+            Effect::Fluid(params) => self.sim.set_params(params).map_err(|e| e.to_string()),
             Effect::SetEmitter(def) => self.sim.set_emitter(def).map_err(|e| e.to_string()),
             Effect::RemoveEmitter(name) => {
                 self.sim.remove_emitter(&name);
@@ -150,12 +143,8 @@ impl Loop {
                 self.sim.remove_sink(&name);
                 Ok(())
             }
-            Effect::Node(name, value) => {
-                if name == "publish_rate"
-                    && let crate::params::ParamValue::Double(hz) = value
-                {
-                    self.period = period(hz);
-                }
+            Effect::Node(settings) => {
+                self.period = period(settings.publish_rate);
                 Ok(())
             }
         };
@@ -317,8 +306,11 @@ pub struct SolverThread {
 }
 
 impl SolverThread {
-    /// Starts the thread on `sim`, with a rayon pool of `threads` workers for the CPU stages.
-    pub fn spawn(sim: Simulation, pacing: Pacing, threads: usize) -> std::io::Result<SolverThread> {
+    /// Starts the thread on `sim`, pacing its snapshots at the settings' publish rate, with a
+    /// rayon pool of `settings.threads()` workers for the CPU stages. Later settings come as
+    /// [`Effect::Node`] over [`SolverThread::commands`].
+    pub fn spawn(sim: Simulation, settings: &NodeSettings) -> std::io::Result<SolverThread> {
+        let (rate_hz, threads) = (settings.publish_rate, settings.threads());
         let (ctx, rx) = std::sync::mpsc::channel();
         let (tx, snapshots) = tokio::sync::watch::channel(Arc::new(Snapshot::default()));
         let join = std::thread::Builder::new()
@@ -328,7 +320,7 @@ impl SolverThread {
                     sim,
                     rx,
                     tx,
-                    period: period(pacing.rate_hz),
+                    period: period(rate_hz),
                     paused: false,
                     failure: None,
                     last: StepStats::default(),
@@ -384,6 +376,10 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
         Simulation::new(Scene::from_yaml(TINY).expect("valid scene"))
     }
 
+    fn t_params() -> crate::params::FluidParams {
+        tiny().params().clone()
+    }
+
     fn wait_for(
         rx: &mut tokio::sync::watch::Receiver<Arc<Snapshot>>,
         pred: impl Fn(&Snapshot) -> bool,
@@ -411,7 +407,12 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
 
     #[test]
     fn advances_pauses_resets_and_applies() {
-        let t = SolverThread::spawn(tiny(), Pacing { rate_hz: 50.0 }, 1).expect("spawn");
+        let settings = NodeSettings {
+            publish_rate: 50.0,
+            solver_threads: 1,
+            ..NodeSettings::default()
+        };
+        let t = SolverThread::spawn(tiny(), &settings).expect("spawn");
         let mut rx = t.snapshots.clone();
         let s = wait_for(&mut rx, |s| s.frame.t > 0.05);
         assert!(s.frame.n > 0 && s.last.steps > 0);
@@ -428,10 +429,13 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
         wait_for(&mut rx, |s| s.frame.t > t_paused);
         // a change reaches the solver between steps
         t.commands
-            .send(Command::Apply(vec![Effect::Fluid(vec![(
-                "viscosity".into(),
-                crate::params::ParamValue::Double(1e-3),
-            )])]))
+            .send(Command::Apply(vec![Effect::Fluid(
+                crate::params::ValidParams::new(crate::params::FluidParams {
+                    viscosity: 1e-3,
+                    ..t_params()
+                })
+                .expect("valid"),
+            )]))
             .expect("alive");
         wait_for(&mut rx, |s| s.viscosity == 1e-3);
         // reset goes back to t = 0, and the wall span of the real-time factor restarts with it

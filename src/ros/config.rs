@@ -1,0 +1,195 @@
+//! Everything decided before the node joins DDS: the node's own arguments, the ROS arguments,
+//! the scene and every parameter override, so a bad `-p` fails fast with a reason and never
+//! appears on the network.
+//!
+//! Reads: the command line, the scene file. Writes: nothing.
+
+use ros2_client::NodeName;
+
+use crate::params::{FluidParams, ParamValue, ValidParams};
+use crate::ros::args::RosArgs;
+use crate::ros::discovery::node_name;
+use crate::ros::msgs;
+use crate::ros::node::{NODE_NAME, NodeError};
+use crate::ros::parameters::{ParamTable, to_wire};
+use crate::ros::point_cloud::data_len;
+use crate::ros::store::{NodeSettings, NodeStore};
+use crate::scene::Scene;
+
+/// A cloud bigger than this (bytes) is not received by a stock Fast DDS subscriber whose host
+/// keeps `net.core.rmem_default` at 212992 (ROS.md's measurements).
+pub const STOCK_RECEIVER_LIMIT: usize = 100_000;
+
+/// The tuning a receiving host needs for big clouds.
+pub const SYSCTL_HINT: &str =
+    "sudo sysctl -w net.core.rmem_max=33554432 net.core.rmem_default=33554432";
+
+/// Arguments of the node itself (outside `--ros-args`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AppArgs {
+    /// `--scene FILE` (same as `-p scene:=FILE`).
+    pub scene: Option<String>,
+    /// `--record DIR` (same as `-p record:=DIR`).
+    pub record: Option<String>,
+    /// `--run-secs S`: exit after S seconds (tests, benchmarks).
+    pub run_secs: Option<f64>,
+    /// `--check`: validate the configuration and exit before joining DDS.
+    pub check: bool,
+    /// `--print-params`: print every parameter as a params file and exit.
+    pub print_params: bool,
+}
+
+/// Usage text.
+pub const USAGE: &str = "usage: sph_fluid_node [--scene FILE] [--record DIR] [--run-secs S] [--check] [--print-params] \
+[--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r __node:=NAME] [-r __ns:=/NS] [-r FROM:=TO] [--log-level LEVEL]]";
+
+/// Parses the node's own arguments.
+pub fn parse_app_args(args: &[String]) -> Result<AppArgs, NodeError> {
+    let mut a = AppArgs::default();
+    let mut it = args.iter();
+    let need = |it: &mut std::slice::Iter<'_, String>, flag: &str| {
+        it.next()
+            .cloned()
+            .ok_or_else(|| NodeError::Usage(format!("{flag} needs a value\n{USAGE}")))
+    };
+    while let Some(x) = it.next() {
+        match x.as_str() {
+            "--scene" => a.scene = Some(need(&mut it, "--scene")?),
+            "--record" => a.record = Some(need(&mut it, "--record")?),
+            "--run-secs" => {
+                let v = need(&mut it, "--run-secs")?;
+                a.run_secs =
+                    Some(v.parse().map_err(|_| {
+                        NodeError::Usage(format!("--run-secs: '{v}' is not a number"))
+                    })?);
+            }
+            "--check" => a.check = true,
+            "--print-params" => a.print_params = true,
+            "-h" | "--help" => return Err(NodeError::Usage(USAGE.to_string())),
+            other => {
+                return Err(NodeError::Usage(format!(
+                    "unknown argument '{other}'\n{USAGE}"
+                )));
+            }
+        }
+    }
+    Ok(a)
+}
+
+/// Everything decided before joining DDS.
+pub struct Config {
+    /// The parsed ROS arguments.
+    pub ros: RosArgs,
+    /// The node's own arguments.
+    pub app: AppArgs,
+    /// The node name.
+    pub name: NodeName,
+    /// The parameters, overrides applied.
+    pub table: ParamTable<NodeStore>,
+    /// The scene, rebuilt with the final parameters, emitters and capacity.
+    pub scene: Scene,
+}
+
+fn value_str(p: &msgs::Parameter) -> Option<String> {
+    (p.value.r#type == msgs::parameter_type::STRING).then(|| p.value.string_value.clone())
+}
+
+/// Parses the command line, loads the scene and applies every override; no DDS.
+pub fn configure(argv: Vec<String>) -> Result<Config, NodeError> {
+    let ros = RosArgs::parse(argv, NODE_NAME)?;
+    let app = parse_app_args(&ros.app_args)?;
+    let name = node_name(&ros, NODE_NAME)?;
+    let overrides = overrides(&app, &ros, &name.fully_qualified_name())?;
+
+    // The scene first: its params block gives the fluid parameters their starting values.
+    let scene_path = overrides
+        .iter()
+        .rev()
+        .find(|p| p.name == "scene")
+        .and_then(value_str)
+        .unwrap_or_default();
+    let scene = if scene_path.is_empty() {
+        Scene::default_scene()
+    } else {
+        Scene::load(&scene_path)?
+    };
+    let fluid =
+        ValidParams::new(scene.params.clone()).map_err(|e| NodeError::Override(e.to_string()))?;
+    let domain = (scene.file.domain.min, scene.file.domain.max);
+    let store = NodeStore::new(
+        fluid,
+        NodeSettings::default(),
+        domain,
+        scene.file.emitters.clone(),
+        scene.file.sinks.clone(),
+    );
+    let mut table = ParamTable::new(store);
+    table
+        .set_atomically(&overrides, false)
+        .map_err(NodeError::Override)?;
+    let (table, scene) = rebuild(table.store(), scene, domain)?;
+    Ok(Config {
+        ros,
+        app,
+        name,
+        table,
+        scene,
+    })
+}
+
+/// `--scene`, `--record`, then the ROS arguments' overrides for `fqn`, in that order.
+fn overrides(app: &AppArgs, ros: &RosArgs, fqn: &str) -> Result<Vec<msgs::Parameter>, NodeError> {
+    let string = |name: &str, v: &String| msgs::Parameter {
+        name: name.into(),
+        value: to_wire(&ParamValue::String(v.clone())),
+    };
+    let mut out: Vec<msgs::Parameter> = app.scene.iter().map(|s| string("scene", s)).collect();
+    out.extend(app.record.iter().map(|r| string("record", r)));
+    out.extend(ros.overrides(fqn)?);
+    Ok(out)
+}
+
+/// The scene rebuilt with the store's final parameters, emitters, sinks and room for emitters,
+/// and a fresh table whose scene state is that (what a reset goes back to).
+fn rebuild(
+    store: &NodeStore,
+    scene: Scene,
+    domain: ([f64; 3], [f64; 3]),
+) -> Result<(ParamTable<NodeStore>, Scene), NodeError> {
+    let mut file = scene.file;
+    file.emitters = store.emitters().to_vec();
+    file.sinks = store.sinks().to_vec();
+    let params = || Some(FluidParams::clone(&store.fluid));
+    let mut scene = Scene::build(file.clone(), params())?;
+    if file.capacity.is_none() && store.node.emitter_capacity > 0 {
+        file.capacity = Some(scene.positions.len() + store.node.emitter_capacity);
+        scene = Scene::build(file, params())?;
+    }
+    let table = ParamTable::new(NodeStore::new(
+        store.fluid.clone(),
+        store.node.clone(),
+        domain,
+        store.emitters().to_vec(),
+        store.sinks().to_vec(),
+    ));
+    Ok((table, scene))
+}
+
+/// The start-up/changed-size warning, if the configured cloud is too big for a stock receiver.
+pub fn cloud_size_warning(settings: &NodeSettings, capacity: usize) -> Option<String> {
+    let points = if settings.cloud_max_points == 0 {
+        capacity
+    } else {
+        settings.cloud_max_points.min(capacity)
+    };
+    let bytes = data_len(points, settings.cloud_fields.len());
+    (bytes > STOCK_RECEIVER_LIMIT).then(|| {
+        format!(
+            "the cloud can reach {points} points x {} fields = {bytes} bytes per message, more than a stock \
+             Fast DDS receiver takes (about {STOCK_RECEIVER_LIMIT} bytes with net.core.rmem_default = 212992): \
+             subscribers may receive nothing. On every receiving host run `{SYSCTL_HINT}`, or lower \
+             cloud_max_points, or record with the built-in recorder (record:=DIR)",
+            settings.cloud_fields.len()
+        )
+    })
+}

@@ -1,0 +1,185 @@
+//! What the node publishes: the cloud (`fluid/particles`), `fluid/stats`, `/diagnostics` and
+//! (with `publish_clock`) `/clock`, and the messages built from a solver [`Snapshot`].
+//!
+//! Reads: snapshots, settings. Writes: DDS.
+
+use ros2_client::{
+    MessageTypeName, Node, Publisher, QosProfile,
+    qos::{Durability, History, WhenFull},
+};
+
+use crate::ros::args::{RosArgs, resolve};
+use crate::ros::discovery::topic_name;
+use crate::ros::msgs::{
+    self, DiagnosticArray, DiagnosticStatus, FluidStats, Header, KeyValue, PointCloud2, Time,
+};
+use crate::ros::node::{NodeError, dds};
+use crate::ros::solver_thread::Snapshot;
+use crate::ros::store::NodeSettings;
+
+/// The node's publishers and the names of the recorded topics.
+pub struct Publishers {
+    /// `fluid/particles`, resolved.
+    pub cloud_name: String,
+    /// `fluid/stats`, resolved.
+    pub stats_name: String,
+    /// The cloud.
+    pub cloud: Publisher<PointCloud2>,
+    /// The statistics.
+    pub stats: Publisher<FluidStats>,
+    /// `/diagnostics`.
+    pub diagnostics: Publisher<DiagnosticArray>,
+    /// `/clock`, with `publish_clock`.
+    pub clock: Option<Publisher<msgs::Clock>>,
+}
+
+fn publisher<M: ros2_client::Message>(
+    node: &mut Node,
+    name: &str,
+    pkg_type: (&str, &str),
+    qos: &QosProfile,
+) -> Result<Publisher<M>, NodeError> {
+    let topic = node
+        .create_topic(
+            &topic_name(name)?,
+            MessageTypeName::new(pkg_type.0, pkg_type.1),
+            qos,
+        )
+        .map_err(dds(name))?;
+    node.create_publisher::<M>(&topic, None).map_err(dds(name))
+}
+
+/// The cloud's QoS: the settings' depth and reliability, volatile.
+fn cloud_qos(settings: &NodeSettings) -> QosProfile {
+    let q = QosProfile::publisher_default()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast {
+            depth: settings.qos_depth.clamp(1, 1000),
+        });
+    if settings.best_effort() {
+        q.reliability_best_effort()
+    } else {
+        q.reliability_reliable(WhenFull::DEFAULT)
+    }
+}
+
+impl Publishers {
+    /// Creates every publisher, with the command line's remaps under namespace `ns`.
+    pub fn create(
+        node: &mut Node,
+        ros: &RosArgs,
+        ns: &str,
+        settings: &NodeSettings,
+    ) -> Result<Publishers, NodeError> {
+        // Resolved here, absolute: ros2-client 0.12.1 resolves a relative name under the root
+        // namespace to `//name`, which no ROS peer matches.
+        let cloud_name = resolve(ros.remap("fluid/particles", ns), ns);
+        let stats_name = resolve(ros.remap("fluid/stats", ns), ns);
+        let diag_name = resolve(ros.remap("/diagnostics", ns), ns);
+        let stats_qos = QosProfile::publisher_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .durability(Durability::Volatile)
+            .history(History::KeepLast { depth: 10 });
+        let cloud_type = ("sensor_msgs", "PointCloud2");
+        let cloud = publisher(node, &cloud_name, cloud_type, &cloud_qos(settings))?;
+        let stats_type = ("sph_fluid_msgs", "FluidStats");
+        let stats = publisher(node, &stats_name, stats_type, &stats_qos)?;
+        let diag_type = ("diagnostic_msgs", "DiagnosticArray");
+        let diagnostics = publisher(node, &diag_name, diag_type, &stats_qos)?;
+        let clock = if settings.publish_clock {
+            let q = QosProfile::publisher_default().history(History::KeepLast { depth: 1 });
+            Some(publisher(node, "/clock", ("rosgraph_msgs", "Clock"), &q)?)
+        } else {
+            None
+        };
+        Ok(Publishers {
+            cloud_name,
+            stats_name,
+            cloud,
+            stats,
+            diagnostics,
+            clock,
+        })
+    }
+}
+
+/// The `fluid/stats` message of a snapshot.
+pub fn stats_msg(s: &Snapshot, header: Header, frame: u64, published: usize) -> FluidStats {
+    let sat32 = |x: usize| u32::try_from(x).unwrap_or(u32::MAX);
+    FluidStats {
+        header,
+        frame,
+        sim_time: s.frame.t,
+        dt: s.last.dt,
+        steps: s.frame.steps,
+        divergence_iterations: s.last.divergence_iterations,
+        density_iterations: s.last.density_iterations,
+        density_error: s.last.density_error_pct as f32,
+        particle_count: sat32(s.frame.n),
+        capacity: sat32(s.capacity),
+        published_points: sat32(published),
+        step_time_ms: s.last.wall_ms as f32,
+        time_scale: s.time_scale as f32,
+        realtime_factor: s.realtime_factor as f32,
+        keeping_up: s.keeping_up,
+        paused: s.paused,
+        emitted: s.emitted,
+        sunk: s.sunk,
+        viscosity: s.viscosity,
+        solver: s.solver.clone(),
+        backend: s.backend.to_string(),
+    }
+}
+
+/// The `/diagnostics` message of a snapshot.
+pub fn diagnostics(s: &Snapshot, stamp: Time, node: &str) -> DiagnosticArray {
+    let (level, message) = if let Some(f) = &s.failure {
+        (DiagnosticStatus::ERROR, f.clone())
+    } else if s.paused {
+        (DiagnosticStatus::OK, "paused".to_string())
+    } else if !s.keeping_up {
+        (
+            DiagnosticStatus::WARN,
+            format!(
+                "behind real time: {:.3}x achieved of {:.3}x requested",
+                s.realtime_factor, s.time_scale
+            ),
+        )
+    } else {
+        (
+            DiagnosticStatus::OK,
+            format!("running at {:.3}x real time", s.realtime_factor),
+        )
+    };
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.to_string(),
+        value: v,
+    };
+    DiagnosticArray {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level,
+            name: format!("{}: solver", node.trim_start_matches('/')),
+            message,
+            hardware_id: s.backend.to_string(),
+            values: vec![
+                kv("sim_time_s", format!("{:.6}", s.frame.t)),
+                kv("steps", s.frame.steps.to_string()),
+                kv("particles", s.frame.n.to_string()),
+                kv("capacity", s.capacity.to_string()),
+                kv("step_time_ms", format!("{:.3}", s.last.wall_ms)),
+                kv("dt_s", format!("{:.3e}", s.last.dt)),
+                kv("realtime_factor", format!("{:.4}", s.realtime_factor)),
+                kv("time_scale", format!("{}", s.time_scale)),
+                kv(
+                    "density_error_pct",
+                    format!("{:.4}", s.last.density_error_pct),
+                ),
+                kv("solver", s.solver.clone()),
+            ],
+        }],
+    }
+}
