@@ -11,7 +11,7 @@
     particle_spacing: 0.01
     # Rest density rho0 of the liquid [kg/m^3]; [1, 20000]; start-up
     rest_density: 1000.0
-    # Kinematic viscosity nu (Morris 1997 laminar term); 0 skips the viscosity pass [m^2/s]; [0, 1]; runtime
+    # Kinematic viscosity nu (Morris 1997 laminar term), added to the artificial viscosity; the viscosity pass runs while their sum or xsph is above 0, so with artificial_viscosity on (the default) 0 does not skip it [m^2/s]; [0, 1]; runtime
     viscosity: 1.0e-6
     # Monaghan artificial viscosity alpha for dfsph and wcsph, added to nu as alpha h c0 / 10 (c0: the WCSPH speed of sound, derived from the scene for both); it vanishes with h; 0 = off; [0, 1]; runtime
     artificial_viscosity: 0.05

@@ -2,11 +2,12 @@
 //! parameters with real descriptors, and takes emitters, reset and pause as services.
 //!
 //! ```text
-//! --ros-args, params files, scene ──► node::configure (no DDS yet: bad input fails here)
+//! --ros-args, params files, scene ──► config::configure (no DDS yet: bad input fails here)
 //!                                        │
-//! parameter services ──► store::NodeStore (validated, atomic) ──Effect──► solver_thread (owns Simulation)
-//!                                                                            │ Snapshot (watch)
-//!               node::run timer at publish_rate ◄────────────────────────────┘
+//! parameter services ──► store::NodeStore ──Effect──► solver_thread (owns Simulation)
+//!  (the one range check)   (atomic)   (typed: ValidParams,     │ Snapshot (watch)
+//!                                      NodeSettings)           │
+//!               node::run timer at publish_rate ◄──────────────┘ (and NodeSettings, watch)
 //!                 ├─► fluid/particles (point_cloud), fluid/stats, /clock ──► record (MCAP)
 //!                 └─► /diagnostics (1 Hz)
 //! ```
@@ -14,7 +15,7 @@
 //! [`point_cloud`], [`parameters`] (the six services), [`store`] (what they serve: [`settings`],
 //! [`dynamic`] emitters and sinks, [`params_file`]),
 //! [`services`] (reset, pause, emitters), [`solver_thread`], [`record`] (rosbag2 MCAP),
-//! [`logging`] (`/rosout`), [`node`].
+//! [`logging`] (`/rosout`), [`node`] ([`config`], [`discovery`], [`clock`], [`publishers`]).
 //!
 //! The distro is Kilted (ros2-client feature `kilted`): the real peers the tests run against are
 //! the Kilted rclpy wheels, and nothing the node uses differs on the wire from Jazzy.

@@ -1,7 +1,7 @@
 //! The node: brings up the solver thread, joins DDS, serves the parameters and the control
 //! services, and runs the publishing loop until shutdown.
 //!
-//! Owns: the order of start-up and shutdown, and the publishing loop ([`Frames`]).
+//! Owns: the order of start-up and shutdown, and the publishing loop (`Frames`).
 //! Reads: the [`Config`], solver snapshots, the typed [`NodeSettings`] of every accepted change
 //! (a watch channel). Writes: DDS (through [`Publishers`]), the recorder.
 //!

@@ -109,6 +109,49 @@ pub struct Recorder {
 const CLOUD: usize = 0;
 const STATS: usize = 1;
 
+/// The bag's two channels, with their schemas and offered QoS.
+fn add_topics(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    cloud_topic: &str,
+    stats_topic: &str,
+    reliable: bool,
+    depth: usize,
+) -> Result<Vec<Topic>, RecordError> {
+    let mut topics = Vec::new();
+    let time = ("builtin_interfaces/Time", TIME_MSG);
+    let header = ("std_msgs/Header", HEADER_MSG);
+    let defs: [(&str, &'static str, String, String); 2] = [
+        (
+            cloud_topic,
+            "sensor_msgs/msg/PointCloud2",
+            schema_text(
+                POINT_CLOUD2_MSG,
+                &[header, time, ("sensor_msgs/PointField", POINT_FIELD_MSG)],
+            ),
+            qos_yaml(reliable, depth),
+        ),
+        (
+            stats_topic,
+            "sph_fluid_msgs/msg/FluidStats",
+            schema_text(FLUID_STATS_MSG, &[header, time]),
+            qos_yaml(true, 10),
+        ),
+    ];
+    for (name, ty, text, qos) in defs {
+        let schema = writer.add_schema(ty, "ros2msg", text.as_bytes())?;
+        let meta = BTreeMap::from([("offered_qos_profiles".to_string(), qos.clone())]);
+        let channel = writer.add_channel(schema, name, "cdr", &meta)?;
+        topics.push(Topic {
+            name: name.to_string(),
+            ty,
+            qos,
+            channel,
+            count: 0,
+        });
+    }
+    Ok(topics)
+}
+
 impl Recorder {
     /// Creates the bag directory `dir` (it must not exist, as with `ros2 bag record -o`) for the
     /// two topics, with the clouds' QoS.
@@ -144,46 +187,7 @@ impl Recorder {
             .library("sph_fluid")
             .compression(None);
         let mut writer = mcap::Writer::with_options(BufWriter::new(file), opts)?;
-        let mut topics = Vec::new();
-        let defs: [(&str, &'static str, String, String); 2] = [
-            (
-                cloud_topic,
-                "sensor_msgs/msg/PointCloud2",
-                schema_text(
-                    POINT_CLOUD2_MSG,
-                    &[
-                        ("std_msgs/Header", HEADER_MSG),
-                        ("builtin_interfaces/Time", TIME_MSG),
-                        ("sensor_msgs/PointField", POINT_FIELD_MSG),
-                    ],
-                ),
-                qos_yaml(reliable, depth),
-            ),
-            (
-                stats_topic,
-                "sph_fluid_msgs/msg/FluidStats",
-                schema_text(
-                    FLUID_STATS_MSG,
-                    &[
-                        ("std_msgs/Header", HEADER_MSG),
-                        ("builtin_interfaces/Time", TIME_MSG),
-                    ],
-                ),
-                qos_yaml(true, 10),
-            ),
-        ];
-        for (name, ty, text, qos) in defs {
-            let schema = writer.add_schema(ty, "ros2msg", text.as_bytes())?;
-            let meta = BTreeMap::from([("offered_qos_profiles".to_string(), qos.clone())]);
-            let channel = writer.add_channel(schema, name, "cdr", &meta)?;
-            topics.push(Topic {
-                name: name.to_string(),
-                ty,
-                qos,
-                channel,
-                count: 0,
-            });
-        }
+        let topics = add_topics(&mut writer, cloud_topic, stats_topic, reliable, depth)?;
         Ok(Recorder {
             dir: dir.to_path_buf(),
             file_name,

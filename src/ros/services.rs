@@ -14,9 +14,9 @@ use futures::StreamExt;
 use ros2_client::{Node, Server};
 
 use crate::ros::msgs::{
-    ListEmittersRequest, ListEmittersResponse, RemoveEmitterRequest, RemoveEmitterResponse,
-    SetBoolRequest, SetBoolResponse, SetEmitterRequest, SetEmitterResponse, TriggerRequest,
-    TriggerResponse,
+    Emitter, ListEmittersRequest, ListEmittersResponse, RemoveEmitterRequest,
+    RemoveEmitterResponse, SetBoolRequest, SetBoolResponse, SetEmitterRequest, SetEmitterResponse,
+    TriggerRequest, TriggerResponse,
 };
 use crate::ros::parameters::{ParameterHandle, SetupError, create_private_server, to_wire};
 use crate::ros::solver_thread::Command;
@@ -111,80 +111,22 @@ impl ControlServices {
                 // The solver is back at the scene's emitters and sinks; so are the parameters.
                 params.update(|s| s.reset_dynamic());
             }
-            match r {
-                Ok(message) => TriggerResponse {
-                    success: true,
-                    message,
-                },
-                Err(message) => TriggerResponse {
-                    success: false,
-                    message,
-                },
-            }
+            let (success, message) = outcome(r);
+            TriggerResponse { success, message }
         });
         let pause = serve_async(&self.pause, |req: SetBoolRequest| async move {
-            match ask(solver, |r| Command::Pause(req.data, r)).await {
-                Ok(message) => SetBoolResponse {
-                    success: true,
-                    message,
-                },
-                Err(message) => SetBoolResponse {
-                    success: false,
-                    message,
-                },
-            }
+            let (success, message) = outcome(ask(solver, |r| Command::Pause(req.data, r)).await);
+            SetBoolResponse { success, message }
         });
         let set_emitter = serve_async(&self.set_emitter, |req: SetEmitterRequest| async move {
-            let names = params.with_store(NodeStore::emitter_names);
-            let existed = names.contains(&req.emitter.name);
-            let r = if crate::ros::store::valid_name(&req.emitter.name) {
-                params.set(&emitter_batch(&names, &req.emitter))
-            } else {
-                Err(format!(
-                    "emitter name '{}' must be a parameter name token ([A-Za-z_][A-Za-z0-9_]*)",
-                    req.emitter.name
-                ))
-            };
-            match r {
-                Ok(()) => {
-                    let verb = if existed { "updated" } else { "created" };
-                    log::info!("emitter {} {verb} through set_emitter", req.emitter.name);
-                    SetEmitterResponse {
-                        success: true,
-                        message: format!("emitter '{}' {verb}", req.emitter.name),
-                    }
-                }
-                Err(message) => SetEmitterResponse {
-                    success: false,
-                    message,
-                },
-            }
+            let (success, message) = outcome(set_emitter(params, &req.emitter));
+            SetEmitterResponse { success, message }
         });
         let remove_emitter = serve_async(
             &self.remove_emitter,
             |req: RemoveEmitterRequest| async move {
-                let names = params.with_store(NodeStore::emitter_names);
-                if !names.contains(&req.name) {
-                    return SetEmitterResponse {
-                        success: false,
-                        message: format!("no emitter named '{}'", req.name),
-                    };
-                }
-                let rest: Vec<String> = names.into_iter().filter(|n| n != &req.name).collect();
-                let p = crate::ros::msgs::Parameter {
-                    name: "emitters".into(),
-                    value: to_wire(&crate::params::ParamValue::StringArray(rest)),
-                };
-                match params.set(&[p]) {
-                    Ok(()) => SetEmitterResponse {
-                        success: true,
-                        message: format!("emitter '{}' removed", req.name),
-                    },
-                    Err(message) => SetEmitterResponse {
-                        success: false,
-                        message,
-                    },
-                }
+                let (success, message) = outcome(remove_emitter(params, &req.name));
+                SetEmitterResponse { success, message }
             },
         );
         let list_emitters = serve_async(
@@ -198,4 +140,43 @@ impl ControlServices {
         );
         futures::join!(reset, pause, set_emitter, remove_emitter, list_emitters);
     }
+}
+
+/// A service reply's `success` and `message`.
+fn outcome(r: Result<String, String>) -> (bool, String) {
+    match r {
+        Ok(m) => (true, m),
+        Err(m) => (false, m),
+    }
+}
+
+/// `set_emitter`: creates or updates an emitter through its parameters.
+fn set_emitter(params: &ParameterHandle<NodeStore>, e: &Emitter) -> Result<String, String> {
+    if !crate::ros::store::valid_name(&e.name) {
+        return Err(format!(
+            "emitter name '{}' must be a parameter name token ([A-Za-z_][A-Za-z0-9_]*)",
+            e.name
+        ));
+    }
+    let names = params.with_store(NodeStore::emitter_names);
+    let existed = names.contains(&e.name);
+    params.set(&emitter_batch(&names, e))?;
+    let verb = if existed { "updated" } else { "created" };
+    log::info!("emitter {} {verb} through set_emitter", e.name);
+    Ok(format!("emitter '{}' {verb}", e.name))
+}
+
+/// `remove_emitter`: drops the name from the `emitters` parameter.
+fn remove_emitter(params: &ParameterHandle<NodeStore>, name: &str) -> Result<String, String> {
+    let names = params.with_store(NodeStore::emitter_names);
+    if !names.iter().any(|n| n == name) {
+        return Err(format!("no emitter named '{name}'"));
+    }
+    let rest: Vec<String> = names.into_iter().filter(|n| n != name).collect();
+    let p = crate::ros::msgs::Parameter {
+        name: "emitters".into(),
+        value: to_wire(&crate::params::ParamValue::StringArray(rest)),
+    };
+    params.set(&[p])?;
+    Ok(format!("emitter '{name}' removed"))
 }
