@@ -122,7 +122,7 @@ pub trait Backend: Send {
     /// A fresh backend of the same kind, on the same device, for the scene's initial statics
     /// and particles (what `Simulation::reset` needs), or why it cannot be made (a lost GPU
     /// device, too little memory).
-    fn remake(&self, statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Unmade>;
+    fn remake(&self, statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Box<Unmade>>;
 }
 
 /// Everything fixed for the lifetime of a scene that the backends need.

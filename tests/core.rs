@@ -418,12 +418,12 @@ impl Backend for NanOnce {
     fn load(&mut self, p: &Particles) {
         self.inner.load(p)
     }
-    fn remake(&self, _statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Unmade> {
+    fn remake(&self, _statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Box<Unmade>> {
         // what a lost GPU device answers
-        Err(Unmade {
+        Err(Box::new(Unmade {
             why: "injected: the device was lost".into(),
             particles: p,
-        })
+        }))
     }
 }
 

@@ -489,7 +489,7 @@ impl Backend for CpuSolver {
     fn name(&self) -> &'static str {
         "cpu"
     }
-    fn remake(&self, statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Unmade> {
+    fn remake(&self, statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Box<Unmade>> {
         Ok(Box::new(CpuSolver::new(statics, p)))
     }
     fn step(&mut self, input: &StepInput<'_>) -> BackendReport {

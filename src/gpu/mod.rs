@@ -461,19 +461,19 @@ impl Backend for GpuSolver {
         let r = &self.ctx.report;
         format!("gpu ({}, {:?}, {:?})", r.name, r.backend, r.device_type)
     }
-    fn remake(&self, statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Unmade> {
+    fn remake(&self, statics: &Statics, p: Particles) -> Result<Box<dyn Backend>, Box<Unmade>> {
         if let Some(e) = self.ctx.lost_reason() {
-            return Err(Unmade {
+            return Err(Box::new(Unmade {
                 why: format!("the device was lost: {e}"),
                 particles: p,
-            });
+            }));
         }
         match GpuSolver::with_pipelines(self.ctx.clone(), self.pipes.clone(), statics, &p) {
             Ok(g) => Ok(Box::new(g)),
-            Err(e) => Err(Unmade {
+            Err(e) => Err(Box::new(Unmade {
                 why: e.to_string(),
                 particles: p,
-            }),
+            })),
         }
     }
     fn step(&mut self, input: &StepInput<'_>) -> BackendReport {

@@ -16,59 +16,7 @@ pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
 /// A stage file: (file name, source).
 pub type Source = (&'static str, &'static str);
 
-/// Every stage file, by name.
-pub const FILES: &[Source] = &[
-    ("cell_id.wgsl", include_str!("../../shaders/cell_id.wgsl")),
-    (
-        "cell_range.wgsl",
-        include_str!("../../shaders/cell_range.wgsl"),
-    ),
-    ("sort.wgsl", include_str!("../../shaders/sort.wgsl")),
-    ("reorder.wgsl", include_str!("../../shaders/reorder.wgsl")),
-    ("density.wgsl", include_str!("../../shaders/density.wgsl")),
-    (
-        "dfsph_alpha.wgsl",
-        include_str!("../../shaders/dfsph_alpha.wgsl"),
-    ),
-    (
-        "divergence.wgsl",
-        include_str!("../../shaders/divergence.wgsl"),
-    ),
-    ("pressure.wgsl", include_str!("../../shaders/pressure.wgsl")),
-    (
-        "wall_pressure.wgsl",
-        include_str!("../../shaders/wall_pressure.wgsl"),
-    ),
-    (
-        "pressure_accel.wgsl",
-        include_str!("../../shaders/pressure_accel.wgsl"),
-    ),
-    (
-        "viscosity.wgsl",
-        include_str!("../../shaders/viscosity.wgsl"),
-    ),
-    (
-        "surface_normal.wgsl",
-        include_str!("../../shaders/surface_normal.wgsl"),
-    ),
-    (
-        "surface_tension.wgsl",
-        include_str!("../../shaders/surface_tension.wgsl"),
-    ),
-    (
-        "seed_forces.wgsl",
-        include_str!("../../shaders/seed_forces.wgsl"),
-    ),
-    (
-        "integrate.wgsl",
-        include_str!("../../shaders/integrate.wgsl"),
-    ),
-    ("reduce.wgsl", include_str!("../../shaders/reduce.wgsl")),
-    ("control.wgsl", include_str!("../../shaders/control.wgsl")),
-    ("check.wgsl", include_str!("../../shaders/check.wgsl")),
-    ("emit.wgsl", include_str!("../../shaders/emit.wgsl")),
-    ("sink.wgsl", include_str!("../../shaders/sink.wgsl")),
-];
+include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
 
 /// The source of a stage file (None for an unknown name).
 pub fn file(name: &str) -> Option<&'static str> {

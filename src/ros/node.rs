@@ -98,9 +98,10 @@ fn start_solver(
     s: &NodeSettings,
 ) -> Result<SolverThread, NodeError> {
     let choice: crate::choice::BackendChoice = s.backend.parse().map_err(NodeError::Override)?;
-    let sim =
-        Simulation::try_with_backend(cfg_scene, |sc, p| crate::choice::make_backend(choice, sc, p))
-            .map_err(|e| NodeError::Backend(e.to_string()))?;
+    let sim = Simulation::try_with_backend(cfg_scene, |sc, p| {
+        crate::choice::make_backend(choice, sc, p)
+    })
+    .map_err(|e| NodeError::Backend(e.to_string()))?;
     log::info!("backend {}: {}", s.backend, sim.backend_description());
     Ok(SolverThread::spawn(sim, s)?)
 }

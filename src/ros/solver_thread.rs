@@ -13,8 +13,8 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError};
 use std::time::{Duration, Instant};
 
-use crate::ros::store::{Effect, NodeSettings};
 use crate::backend::Frame;
+use crate::ros::store::{Effect, NodeSettings};
 use crate::solver::{Simulation, StepStats};
 
 /// A reply to a control command: Ok(message) or Err(reason).
