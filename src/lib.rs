@@ -17,8 +17,10 @@
 //! Stage vocabulary: `cell_id → sort → reorder → cell_range → density → dfsph_alpha /
 //! divergence / pressure / pressure_accel / viscosity / surface_normal / surface_tension /
 //! seed_forces → integrate → emit → sink → check` (see [`solver::Features::stages`]).
+//!
+//! This crate is the simulator and the node only; validation runs, benchmarks, stress runs and
+//! plots are the `sph_bench` package of the workspace (`bench/`), which depends on it.
 
-pub mod bench;
 pub mod cpu;
 pub mod emit;
 pub mod gpu;

@@ -55,23 +55,36 @@ install_gpu() {
 }
 
 # ---- checks and tests -------------------------------------------------------------------------
+check_node_deps() {  # the node links the simulator only: bench crates live in bench/Cargo.toml
+  step "sph_fluid's dependency tree has no plotters, indicatif or salva3d"
+  local tree bad
+  tree=$(cargo tree -p sph_fluid --all-features -e normal,build --prefix none --format '{p}')
+  bad=$(grep -E '^(plotters|indicatif|salva3d) ' <<<"$tree" | sort -u || true)
+  if [[ -n "$bad" ]]; then
+    printf 'sph_fluid (the node) depends on bench-only crates; move them to bench/Cargo.toml:\n%s\n' \
+      "$bad" >&2
+    exit 1
+  fi
+}
+
 run_checks() {
-  step "cargo fmt --check"
-  cargo fmt --check
-  step "cargo clippy --all-targets -- -D warnings"
-  cargo clippy --all-targets -- -D warnings
-  step "cargo doc --no-deps (warnings are errors)"
-  RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
+  check_node_deps
+  step "cargo fmt --all --check"
+  cargo fmt --all --check
+  step "cargo clippy --workspace --all-targets -- -D warnings"
+  cargo clippy --workspace --all-targets -- -D warnings
+  step "cargo doc --workspace --no-deps (warnings are errors)"
+  RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 }
 
 run_tests() {
-  step "cargo test --release (unit, integration, GPU parity on lavapipe, interop against rclpy)"
-  cargo test --release
+  step "cargo test --release --workspace (unit, integration, GPU parity on lavapipe, interop against rclpy)"
+  cargo test --release --workspace
   step "benchmarks with the salva3d peer: pareto --quick (every method row), stress, render"
-  cargo test --release --features salva --test bench
+  cargo test --release -p sph_bench --features salva --test bench
   step "stress: 50 random cases per backend"
-  cargo run --release --bin sph_bench -- stress --cases 50 --seed 1 --backend cpu
-  cargo run --release --bin sph_bench -- stress --cases 50 --seed 1 --backend gpu
+  cargo run --release -p sph_bench -- stress --cases 50 --seed 1 --backend cpu
+  cargo run --release -p sph_bench -- stress --cases 50 --seed 1 --backend gpu
 }
 
 # the GPU tests run on lavapipe: WGPU_BACKEND=vulkan, SPH_REQUIRE_GPU=1 (a missing adapter fails)

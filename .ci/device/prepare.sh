@@ -16,7 +16,8 @@ if ! ls .gl/libvulkan1_*.deb >/dev/null 2>&1; then
     apt-get "${o[@]}" update -qq
     (cd .gl && apt-get "${o[@]}" download libvulkan1 libegl1 libglvnd0 libopengl0 libgl1 libglx0 libgles2)
 fi
-cargo build --release --features salva --bin sph_bench --bin sph_fluid_node
+cargo build --release -p sph_bench --features salva --bin sph_bench
+cargo build --release -p sph_fluid --bin sph_fluid_node
 mkdir -p .bench
 cp target/release/sph_bench target/release/sph_fluid_node .bench/
 strip .bench/sph_bench .bench/sph_fluid_node

@@ -148,7 +148,7 @@ fn render_writes_png_of_the_requested_size() {
         .output()
         .expect("runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(sph_fluid::bench::render::png_size(&png), Some((640, 360)));
+    assert_eq!(sph_bench::render::png_size(&png), Some((640, 360)));
     assert!(std::fs::metadata(&png).expect("png").len() > 2_000);
 }
 

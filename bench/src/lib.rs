@@ -30,10 +30,10 @@ pub enum BenchError {
     },
     /// The solver failed.
     #[error(transparent)]
-    Solver(#[from] crate::solver::SolverError),
+    Solver(#[from] sph_fluid::solver::SolverError),
     /// A scene could not be built.
     #[error(transparent)]
-    Scene(#[from] crate::scene::SceneError),
+    Scene(#[from] sph_fluid::scene::SceneError),
 }
 
 /// Maps any displayable error (plotters' generic errors) into [`BenchError::Plot`].
@@ -136,7 +136,8 @@ pub fn neighbor_counts(pos: &[Vec3], h: f32) -> Vec<u32> {
 /// `a`, interpolated in their table; `None` outside the measured range.
 pub fn martin_moyce_front(t: f64, a: f64) -> Option<f64> {
     let big_t = t * (2.0 * 9.81 / a).sqrt();
-    crate::validate::interp(&crate::validate::dam_break::front_table(), big_t).map(|z| z * a)
+    sph_fluid::validate::interp(&sph_fluid::validate::dam_break::front_table(), big_t)
+        .map(|z| z * a)
 }
 
 #[cfg(test)]

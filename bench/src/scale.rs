@@ -3,13 +3,13 @@
 //! pass timestamps, DFSPH iterations, GPU bytes per particle and a DRAM-traffic estimate over a
 //! copy bandwidth measured in the same run. Reads nothing else; prints a table or JSON lines.
 
-use crate::cpu::CpuSolver;
-use crate::gpu::{AdapterPolicy, BackendChoice, GpuContext, GpuError, GpuSolver, make_backend};
-use crate::params::Method;
-use crate::particles::Particles;
-use crate::scene::{Domain, FluidBlock, Scene, SceneFile};
-use crate::solver::{Backend, Features, Simulation, SolveSettings, Statics};
 use serde::Serialize;
+use sph_fluid::cpu::CpuSolver;
+use sph_fluid::gpu::{AdapterPolicy, BackendChoice, GpuContext, GpuError, GpuSolver, make_backend};
+use sph_fluid::params::Method;
+use sph_fluid::particles::Particles;
+use sph_fluid::scene::{Domain, FluidBlock, Scene, SceneFile};
+use sph_fluid::solver::{Backend, Features, Simulation, SolveSettings, Statics};
 use std::collections::BTreeMap;
 use std::time::Instant;
 

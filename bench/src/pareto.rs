@@ -10,13 +10,13 @@
 //! Reads: the validation cases. Writes: the three files.
 
 use super::{BenchError, plot_err};
-use crate::gpu::BackendChoice;
-use crate::params::{Method, ParamValue};
-use crate::scene::Scene;
-use crate::solver::Simulation;
-use crate::validate::{CaseConfig, dam_break, hydrostatic, interp};
 use plotters::prelude::*;
 use serde::Serialize;
+use sph_fluid::gpu::BackendChoice;
+use sph_fluid::params::{Method, ParamValue};
+use sph_fluid::scene::Scene;
+use sph_fluid::solver::Simulation;
+use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic, interp};
 use std::fmt::Write as _;
 
 /// One method with its settings.
@@ -388,7 +388,7 @@ fn run_salva(
                 let _ = s.step();
             }
             let pos = s.positions();
-            let kern = crate::kernel::CubicSpline::new(h);
+            let kern = sph_fluid::kernel::CubicSpline::new(h);
             let m = (scene.params.rest_density * dp.powi(3)) as f32;
             let rho0 = scene.params.rest_density;
             let top = hydrostatic::HEIGHT as f32 - h;

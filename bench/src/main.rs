@@ -13,8 +13,8 @@
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
-use sph_fluid::bench::render::{self, ColorBy, RenderOptions};
-use sph_fluid::bench::{pareto, stress};
+use sph_bench::render::{self, ColorBy, RenderOptions};
+use sph_bench::{pareto, stress};
 use sph_fluid::gpu::BackendChoice;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use sph_fluid::{Method, Scene, Simulation};
@@ -472,25 +472,19 @@ fn main() -> Result<()> {
             }
             if skip {
                 let n = *sizes.first().unwrap_or(&100_000);
-                let rows = sph_fluid::bench::skip::run(
-                    backend.choice(),
-                    n,
-                    method,
-                    5,
-                    steps,
-                    rounds.max(1),
-                )
-                .map_err(anyhow::Error::msg)?;
+                let rows =
+                    sph_bench::skip::run(backend.choice(), n, method, 5, steps, rounds.max(1))
+                        .map_err(anyhow::Error::msg)?;
                 if json {
                     for r in &rows {
                         println!("{}", serde_json::to_string(r)?);
                     }
                 } else {
-                    print!("{}", sph_fluid::bench::skip::markdown(&rows));
+                    print!("{}", sph_bench::skip::markdown(&rows));
                 }
                 return Ok(());
             }
-            sph_fluid::bench::scale::run(
+            sph_bench::scale::run(
                 backend.choice(),
                 &sizes,
                 method,

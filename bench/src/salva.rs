@@ -18,12 +18,12 @@
 //!
 //! Reads: a [`Scene`]. Writes: nothing (returns measurements).
 
-use crate::scene::Scene;
 use glam::Vec3;
 use salva3d::LiquidWorld;
 use salva3d::math::Vector;
 use salva3d::object::{Boundary, Fluid, interaction_groups::InteractionGroups};
 use salva3d::solver::{ArtificialViscosity, DFSPHSolver, DfsphParameters};
+use sph_fluid::scene::Scene;
 use std::time::Instant;
 
 /// A salva3d world built from one of our scenes.

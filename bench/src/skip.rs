@@ -12,16 +12,16 @@
 //! [`PINNED_ITERATIONS`] per solve, so the iteration count does not differ either. The variants are timed in
 //! interleaved rounds (each round steps every variant once for `steps` steps), so drift of the
 //! machine affects them alike; the row reports the median round. Each row also gives the stages
-//! the last step ran ([`Features::stages`](crate::solver::Features::stages)) and, on the GPU, the
+//! the last step ran ([`Features::stages`](sph_fluid::solver::Features::stages)) and, on the GPU, the
 //! compute dispatches it recorded.
 
 use super::scale::{DP, scene_file};
-use crate::emit::{EmitterDef, SinkDef};
-use crate::gpu::{BackendChoice, make_backend};
-use crate::params::{Method, ParamValue};
-use crate::scene::{Obstacle, Scene};
-use crate::solver::Simulation;
 use serde::Serialize;
+use sph_fluid::emit::{EmitterDef, SinkDef};
+use sph_fluid::gpu::{BackendChoice, make_backend};
+use sph_fluid::params::{Method, ParamValue};
+use sph_fluid::scene::{Obstacle, Scene};
+use sph_fluid::solver::Simulation;
 use std::time::Instant;
 
 /// One variant's result.
@@ -104,7 +104,7 @@ pub fn variant_scene(variant: &str, n: usize, method: Method) -> Scene {
     let mut f = scene_file(n, method, None);
     let l = f.domain.max[1];
     let on = |name: &str| variant.starts_with("all") || variant == name;
-    let set = |f: &mut crate::scene::SceneFile, k: &str, v: f64| {
+    let set = |f: &mut sph_fluid::scene::SceneFile, k: &str, v: f64| {
         f.params.insert(k.into(), v.into());
     };
     if method == Method::Dfsph {

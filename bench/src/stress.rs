@@ -19,12 +19,12 @@
 //! Reads: nothing. Writes: a report.
 
 use super::Rng;
-use crate::emit::{EmitterDef, SinkDef};
-use crate::params::{FluidParams, ParamValue};
-use crate::scene::{Domain, FluidBlock, Obstacle, Scene, SceneFile};
-use crate::solver::Simulation;
 use glam::Vec3;
 use serde::Serialize;
+use sph_fluid::emit::{EmitterDef, SinkDef};
+use sph_fluid::params::{FluidParams, ParamValue};
+use sph_fluid::scene::{Domain, FluidBlock, Obstacle, Scene, SceneFile};
+use sph_fluid::solver::Simulation;
 
 /// Tolerance of the geometry checks, in particle spacings.
 pub const GEOMETRY_TOL_DP: f64 = 0.01;

@@ -6,9 +6,9 @@
 //! Reads: a [`Frame`] and the scene. Writes: a PNG file.
 
 use super::{BenchError, plot_err};
-use crate::scene::{Obstacle, Scene};
-use crate::solver::{Frame, Simulation};
 use plotters::prelude::*;
+use sph_fluid::scene::{Obstacle, Scene};
+use sph_fluid::solver::{Frame, Simulation};
 use std::sync::OnceLock;
 
 /// What the colour shows.
@@ -97,7 +97,7 @@ pub fn ramp(s: f64) -> RGBColor {
 /// The simulated front: the largest x + dp/2 among particles with enough fluid neighbours.
 pub fn frame_front(f: &Frame, dp: f64) -> f64 {
     (0..f.n)
-        .filter(|&i| f.nbr[i] >= crate::validate::dam_break::FRONT_MIN_NEIGHBORS)
+        .filter(|&i| f.nbr[i] >= sph_fluid::validate::dam_break::FRONT_MIN_NEIGHBORS)
         .map(|i| f.pos[i].x as f64 + 0.5 * dp)
         .fold(0.0, f64::max)
 }

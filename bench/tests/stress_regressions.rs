@@ -2,8 +2,8 @@
 //! --seed S` reproduces it). Open ones are `#[ignore]`d with the reason and the place the fix
 //! belongs; remove the `ignore` with the fix.
 
+use sph_bench::stress::{generate, run_case_caught};
 use sph_fluid::Simulation;
-use sph_fluid::bench::stress::{generate, run_case_caught};
 
 fn check(seed: u64) {
     let r = run_case_caught(&generate(seed), &Simulation::new);
