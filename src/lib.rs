@@ -23,9 +23,11 @@
 //! constants shared with WGSL), [`backend`] (the trait a backend implements), [`choice`] (which
 //! backend runs), [`physics`] and [`kernel`] (every formula both backends use), [`cpu`] and
 //! [`gpu`] (the backends, which do not import each other), [`solver`] (the simulation loop).
+//!
+//! This crate is the simulator and the node only; validation runs, benchmarks, stress runs and
+//! plots are the `sph_bench` package of the workspace (`bench/`), which depends on it.
 
 pub mod backend;
-pub mod bench;
 pub mod choice;
 pub mod cpu;
 pub mod emit;

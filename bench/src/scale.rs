@@ -3,16 +3,16 @@
 //! pass timestamps, DFSPH iterations, GPU bytes per particle and a DRAM-traffic estimate over a
 //! copy bandwidth measured in the same run. Reads nothing else; prints a table or JSON lines.
 
-use crate::backend::{Backend, SolveSettings, Statics, StepInput};
-use crate::choice::{BackendChoice, make_backend};
-use crate::cpu::CpuSolver;
-use crate::gpu::{AdapterPolicy, GpuContext, GpuError, GpuSolver};
-use crate::params::Method;
-use crate::particles::Particles;
-use crate::recipe::Features;
-use crate::scene::{Domain, FluidBlock, Scene, SceneFile};
-use crate::solver::Simulation;
 use serde::Serialize;
+use sph_fluid::backend::{Backend, SolveSettings, Statics, StepInput};
+use sph_fluid::choice::{BackendChoice, make_backend};
+use sph_fluid::cpu::CpuSolver;
+use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuError, GpuSolver};
+use sph_fluid::params::Method;
+use sph_fluid::particles::Particles;
+use sph_fluid::recipe::Features;
+use sph_fluid::scene::{Domain, FluidBlock, Scene, SceneFile};
+use sph_fluid::solver::Simulation;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
