@@ -78,10 +78,10 @@ run_checks() {
 }
 
 run_tests() {
-  step "cargo test --release --workspace (unit, integration, GPU parity on lavapipe, interop against rclpy)"
-  cargo test --release --workspace
-  step "benchmarks with the salva3d peer: pareto --quick (every method row), stress, render"
-  cargo test --release -p sph_bench --features salva --test bench
+  step "cargo test --release -p sph_fluid (unit, integration, GPU parity on lavapipe, interop against rclpy)"
+  cargo test --release -p sph_fluid
+  step "cargo test --release -p sph_bench --features salva (pareto --quick with the salva3d peer, stress, render)"
+  cargo test --release -p sph_bench --features salva
   step "stress: 50 random cases per backend"
   cargo run --release -p sph_bench -- stress --cases 50 --seed 1 --backend cpu
   cargo run --release -p sph_bench -- stress --cases 50 --seed 1 --backend gpu
