@@ -10,11 +10,12 @@ use common::{STAGE_REL_TOL, assert_close, ctx, setup, xyz};
 use glam::Vec4;
 use sph_fluid::Method;
 use sph_fluid::backend::{Backend, BackendReport, SolveSettings, Statics, StepInput};
-use sph_fluid::cpu::common::Set;
+use sph_fluid::cpu::common::{Ctx, Set};
 use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
 use sph_fluid::gpu::layout::Control;
 use sph_fluid::gpu::stages::Pipe;
+use sph_fluid::particles::Particles;
 use sph_fluid::physics;
 use sph_fluid::recipe::{Features, Pass, Phase, Solve, Total};
 use sph_fluid::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
@@ -111,6 +112,43 @@ impl Fx {
         let u = self.u;
         let solve = self.solve;
         self.gpu.run_cell_range(&u, &solve).expect("GPU buffer I/O");
+    }
+}
+
+/// A copy of the fixture's sorted CPU state, so that a CPU stage can read it while the GPU runs.
+struct Sorted {
+    u: SimUniforms,
+    p: Particles,
+    start: Vec<u32>,
+    bpos: Vec<Vec4>,
+    bstart: Vec<u32>,
+}
+
+impl Sorted {
+    /// The CPU stage context over the copy.
+    fn ctx(&self) -> Ctx<'_> {
+        let fluid = Set {
+            pos: &self.p.pos,
+            start: &self.start,
+        };
+        let bnd = Set {
+            pos: &self.bpos,
+            start: &self.bstart,
+        };
+        Ctx::new(&self.u, fluid, bnd)
+    }
+}
+
+impl Fx {
+    /// Copies the sorted CPU state (after [`Fx::sorted`]).
+    fn copy(&self) -> Sorted {
+        Sorted {
+            u: self.u,
+            p: self.cpu.particles().clone(),
+            start: self.cpu.cell_start.clone(),
+            bpos: self.statics.boundary.clone(),
+            bstart: self.statics.boundary_start.clone(),
+        }
     }
 }
 
@@ -244,22 +282,10 @@ fn dfsph_alpha_matches_cpu() {
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
     fx.run(Pipe::DfsphAlpha, fx.n);
     let s = fx.read_s();
-    let (bpos, bstart) = (&fx.statics.boundary, &fx.statics.boundary_start);
-    let p = fx.cpu.particles();
+    let st = fx.copy();
+    let p = &st.p;
     let mut alpha = vec![0.0; fx.n];
-    cpu::dfsph_alpha::dfsph_alpha(
-        &fx.u,
-        Set {
-            pos: &p.pos,
-            start: &fx.cpu.cell_start,
-        },
-        Set {
-            pos: bpos,
-            start: bstart,
-        },
-        &rho,
-        &mut alpha,
-    );
+    cpu::dfsph_alpha::dfsph_alpha(&st.ctx(), &rho, &mut alpha);
     assert_close("dfsph_alpha", &col(&s, 1), &alpha, STAGE_REL_TOL);
     let kv: Vec<f32> = (0..fx.n)
         .map(|i| p.kappa_v[i] * physics::DIVERGENCE_WARM_START)
@@ -281,22 +307,10 @@ fn solve_case(density: bool) {
     fx.sorted();
     let n = fx.n;
     let rho = fx.cpu.density.clone();
-    let (bpos, bstart) = (
-        fx.statics.boundary.clone(),
-        fx.statics.boundary_start.clone(),
-    );
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
-    let bnd = Set {
-        pos: &bpos,
-        start: &bstart,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     let mut alpha = vec![0.0; n];
-    cpu::dfsph_alpha::dfsph_alpha(&fx.u, fluid, bnd, &rho, &mut alpha);
+    cpu::dfsph_alpha::dfsph_alpha(&ctx, &rho, &mut alpha);
     fx.write_s(|i| [rho[i], alpha[i], 0.0, 0.0]);
     let (mut k, mut kv, mut pr, mut err) = (
         p.kappa.clone(),
@@ -306,9 +320,7 @@ fn solve_case(density: bool) {
     );
     if density {
         cpu::pressure::pressure(
-            &fx.u,
-            fluid,
-            bnd,
+            &ctx,
             &p.vel,
             &rho,
             &alpha,
@@ -322,9 +334,7 @@ fn solve_case(density: bool) {
     } else {
         let nbr = fx.cpu.nbr.clone();
         cpu::divergence::divergence(
-            &fx.u,
-            fluid,
-            bnd,
+            &ctx,
             &p.vel,
             &rho,
             &alpha,
@@ -400,29 +410,17 @@ fn wall_pressure_and_pressure_accel_match_cpu() {
         .map(|i| physics::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
         .collect();
     fx.write_s(|i| [rho[i], 0.0, pr[i], 0.0]);
-    let (bpos, bstart) = (
-        fx.statics.boundary.clone(),
-        fx.statics.boundary_start.clone(),
-    );
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
-    let bnd = Set {
-        pos: &bpos,
-        start: &bstart,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     let mut bpr = vec![0.0; fx.nb];
-    cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &pr, &rho, true, &mut bpr);
+    cpu::wall_pressure::wall_pressure(&ctx, &pr, &rho, true, &mut bpr);
     fx.run(Pipe::WallPressurePr, fx.nb);
     let g: Vec<f32> = fx.gpu.read("bpr", fx.nb).expect("GPU buffer I/O");
     assert!(bpr.iter().any(|&x| x > 0.0), "walls must carry pressure");
     assert_close("wall_pressure_pr", &g, &bpr, STAGE_REL_TOL);
     let mut vel = p.vel.clone();
     let mut amag = vec![0.0; n];
-    cpu::pressure_accel::pressure_accel(&fx.u, fluid, bnd, &pr, &bpr, &mut vel, &mut amag);
+    cpu::pressure_accel::pressure_accel(&ctx, &pr, &bpr, &mut vel, &mut amag);
     fx.run(Pipe::PressureAccel, n);
     let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
     let dv_g: Vec<f32> = gv
@@ -457,20 +455,8 @@ fn wall_pressure_solves_match_cpu() {
     let n = fx.n;
     let rho = fx.cpu.density.clone();
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
-    let (bpos, bstart) = (
-        fx.statics.boundary.clone(),
-        fx.statics.boundary_start.clone(),
-    );
-    let bnd = Set {
-        pos: &bpos,
-        start: &bstart,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     for (key, pipe, kappa_v, gravity) in [
         ("wall_pressure.kappa", Pipe::WallPressureKappa, false, true),
         (
@@ -484,7 +470,7 @@ fn wall_pressure_solves_match_cpu() {
             .map(|i| if kappa_v { p.kappa_v[i] } else { p.kappa[i] } / rho[i])
             .collect();
         let mut next = vec![0.0; fx.nb];
-        cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &prt, &rho, gravity, &mut next);
+        cpu::wall_pressure::wall_pressure(&ctx, &prt, &rho, gravity, &mut next);
         assert!(
             next.iter().any(|&x| x > 0.0),
             "{key}: walls must carry pressure"
@@ -529,14 +515,10 @@ fn viscosity_and_surface_tension_match_cpu() {
     let n = fx.n;
     let rho = fx.cpu.density.clone();
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     let mut acc = vec![Vec4::ZERO; n];
-    cpu::viscosity::viscosity(&fx.u, fluid, &p.vel, &rho, &mut acc);
+    cpu::viscosity::viscosity(&ctx, &p.vel, &rho, &mut acc);
     fx.run(Pipe::Viscosity, n);
     assert_close(
         "viscosity",
@@ -545,7 +527,7 @@ fn viscosity_and_surface_tension_match_cpu() {
         STAGE_REL_TOL,
     );
     let mut nrm = vec![Vec4::ZERO; n];
-    cpu::surface_normal::surface_normal(&fx.u, fluid, &rho, &mut nrm);
+    cpu::surface_normal::surface_normal(&ctx, &rho, &mut nrm);
     fx.run(Pipe::SurfaceNormal, n);
     assert_close(
         "surface_normal",
@@ -553,7 +535,7 @@ fn viscosity_and_surface_tension_match_cpu() {
         &xyz(&nrm),
         STAGE_REL_TOL,
     );
-    cpu::surface_tension::surface_tension(&fx.u, fluid, &rho, &nrm, &mut acc, true);
+    cpu::surface_tension::surface_tension(&ctx, &rho, &nrm, &mut acc, true);
     fx.run(Pipe::SurfaceTensionAdd, n);
     assert_close(
         "surface_tension",
@@ -562,7 +544,7 @@ fn viscosity_and_surface_tension_match_cpu() {
         STAGE_REL_TOL,
     );
     // without the viscosity pass it overwrites `accel`
-    cpu::surface_tension::surface_tension(&fx.u, fluid, &rho, &nrm, &mut acc, false);
+    cpu::surface_tension::surface_tension(&ctx, &rho, &nrm, &mut acc, false);
     fx.run(Pipe::SurfaceTensionSet, n);
     assert_close(
         "surface_tension_set",
@@ -582,27 +564,9 @@ fn seed_forces_matches_cpu() {
         let n = fx.n;
         let rho = fx.cpu.density.clone();
         fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-        let (bpos, bstart) = (
-            fx.statics.boundary.clone(),
-            fx.statics.boundary_start.clone(),
-        );
-        let p = fx.cpu.particles().clone();
+        let st = fx.copy();
         let mut acc = vec![Vec4::ZERO; n];
-        cpu::seed_forces::seed_forces(
-            &fx.u,
-            Set {
-                pos: &p.pos,
-                start: &fx.cpu.cell_start,
-            },
-            Set {
-                pos: &bpos,
-                start: &bstart,
-            },
-            &p.id,
-            &p.vel,
-            &rho,
-            &mut acc,
-        );
+        cpu::seed_forces::seed_forces(&st.ctx(), &st.p.id, &st.p.vel, &rho, &mut acc);
         fx.run(Pipe::SeedForces, n);
         assert_close(
             &format!("seed_forces_{cap}"),

@@ -2,6 +2,7 @@
 //! the 9 contiguous cell ranges, and the seed's capped scan from a random offset.
 
 use crate::grid::Grid;
+use crate::kernel::CubicSpline;
 use crate::uniforms::SimUniforms;
 use glam::{UVec3, Vec3, Vec4};
 
@@ -101,8 +102,77 @@ pub fn max(values: &[f32]) -> f32 {
     values.par_iter().copied().reduce(|| 0.0, f32::max)
 }
 
-/// The fluid particle mass and support radius from the uniforms.
-#[inline]
-pub fn mh(u: &SimUniforms) -> (f32, f32) {
-    (u.mass, u.h)
+/// What every neighbour stage reads besides its own fields: the uniforms, what follows from them
+/// (grid, active count, fluid mass, support radius and its cubic spline), and the two sorted sets.
+#[derive(Clone, Copy)]
+pub struct Ctx<'a> {
+    /// The step's uniforms.
+    pub u: &'a SimUniforms,
+    /// The cell grid of `u`.
+    pub g: Grid,
+    /// Active fluid particles.
+    pub n: usize,
+    /// Fluid particle mass.
+    pub m: f32,
+    /// Support radius.
+    pub h: f32,
+    /// The cubic spline with support `h`.
+    pub k: CubicSpline,
+    /// The fluid set.
+    pub fluid: Set<'a>,
+    /// The boundary set (w: Ψ).
+    pub boundary: Set<'a>,
+}
+
+impl<'a> Ctx<'a> {
+    /// The context of a stage over `fluid` and `boundary` under `u`.
+    pub fn new(u: &'a SimUniforms, fluid: Set<'a>, boundary: Set<'a>) -> Ctx<'a> {
+        Ctx {
+            u,
+            g: u.grid(),
+            n: u.n as usize,
+            m: u.mass,
+            h: u.h,
+            k: CubicSpline::new(u.h),
+            fluid,
+            boundary,
+        }
+    }
+
+    /// Position of fluid particle `i`.
+    #[inline]
+    pub fn x(&self, i: usize) -> Vec3 {
+        self.fluid.pos[i].truncate()
+    }
+
+    /// [`neighbors`] of `x` in the fluid set.
+    #[inline]
+    pub fn fluid_nbrs(&self, x: Vec3, f: impl FnMut(usize, Vec3, f32)) {
+        neighbors(&self.g, self.h, self.fluid, x, f)
+    }
+
+    /// [`neighbors`] of `x` in the boundary set.
+    #[inline]
+    pub fn wall_nbrs(&self, x: Vec3, f: impl FnMut(usize, Vec3, f32)) {
+        neighbors(&self.g, self.h, self.boundary, x, f)
+    }
+
+    /// The velocity divergence term of both DFSPH solves at fluid particle `i` (static walls),
+    /// Σⱼ m (vᵢ − vⱼ)·∇Wᵢⱼ + Σₖ Ψₖ vᵢ·∇Wᵢₖ (fluid terms first, then walls), and the number of
+    /// wall neighbours. Used by `divergence` and `pressure` (dfsph).
+    pub fn velocity_divergence(&self, vel: &[Vec4], i: usize) -> (f32, u32) {
+        let (m, k) = (self.m, self.k);
+        let x = self.x(i);
+        let vi = vel[i].truncate();
+        let mut drho = 0.0f32;
+        self.fluid_nbrs(x, |j, d, r| {
+            drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r))
+        });
+        let mut walls = 0u32;
+        self.wall_nbrs(x, |j, d, r| {
+            drho += self.boundary.pos[j].w * vi.dot(k.grad(d, r));
+            walls += 1;
+        });
+        (drho, walls)
+    }
 }

@@ -3,37 +3,26 @@
 //! pᵢ, so a wall acts on the diagonal like mirrored fluid; 0 where the denominator is negligible.
 //! Mirrors `shaders/dfsph_alpha.wgsl`. Reads fluid and boundary sets, `density`; writes `alpha`.
 
-use super::common::{Set, neighbors};
-use crate::kernel::CubicSpline;
-use crate::uniforms::SimUniforms;
+use super::common::Ctx;
 use glam::Vec3;
 use rayon::prelude::*;
 
 /// Computes α for `i < u.n`.
-pub fn dfsph_alpha(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
-    density: &[f32],
-    alpha: &mut [f32],
-) {
-    let g = u.grid();
-    let n = u.n as usize;
-    let (m, h) = (u.mass, u.h);
-    let k = CubicSpline::new(h);
+pub fn dfsph_alpha(ctx: &Ctx<'_>, density: &[f32], alpha: &mut [f32]) {
+    let Ctx { n, m, h, k, .. } = *ctx;
     let eps = crate::physics::alpha_eps(m, h);
     alpha[..n].par_iter_mut().enumerate().for_each(|(i, a)| {
-        let x = fluid.pos[i].truncate();
+        let x = ctx.x(i);
         let mut fluid_grad = Vec3::ZERO;
         let mut sum_sq = 0.0f32;
-        neighbors(&g, h, fluid, x, |_, d, r| {
+        ctx.fluid_nbrs(x, |_, d, r| {
             let gw = k.grad(d, r) * m;
             fluid_grad += gw;
             sum_sq += gw.length_squared();
         });
         let mut wall_grad = Vec3::ZERO;
-        neighbors(&g, h, boundary, x, |j, d, r| {
-            wall_grad += k.grad(d, r) * boundary.pos[j].w
+        ctx.wall_nbrs(x, |j, d, r| {
+            wall_grad += k.grad(d, r) * ctx.boundary.pos[j].w
         });
         let den = (fluid_grad + wall_grad * 2.0).dot(fluid_grad + wall_grad) + sum_sq;
         *a = if den > eps { density[i] / den } else { 0.0 };

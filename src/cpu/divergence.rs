@@ -8,10 +8,8 @@
 //! `kappa_v`, `pr`, `err` (the complementarity residual: |Dρ/Dt| where κᵛ > 0, else
 //! max(Dρ/Dt, 0), times dt/ρ0).
 
-use super::common::{Set, neighbors};
-use crate::kernel::CubicSpline;
+use super::common::Ctx;
 use crate::physics::{JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS};
-use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
 
@@ -26,21 +24,16 @@ pub struct Out<'a> {
 }
 
 /// One divergence iteration for `i < u.n`.
-#[allow(clippy::too_many_arguments)]
 pub fn divergence(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
+    ctx: &Ctx<'_>,
     vel: &[Vec4],
     density: &[f32],
     alpha: &[f32],
     nbr: &[u32],
     out: Out<'_>,
 ) {
-    let g = u.grid();
-    let n = u.n as usize;
-    let (m, h, dt) = (u.mass, u.h, u.dt);
-    let k = CubicSpline::new(h);
+    let Ctx { u, n, .. } = *ctx;
+    let dt = u.dt;
     let inv_rho0 = 1.0 / u.rho0;
     out.kappa_v[..n]
         .par_iter_mut()
@@ -48,17 +41,7 @@ pub fn divergence(
         .zip(out.err[..n].par_iter_mut())
         .enumerate()
         .for_each(|(i, ((kv, pr), err))| {
-            let x = fluid.pos[i].truncate();
-            let vi = vel[i].truncate();
-            let mut drho = 0.0f32;
-            neighbors(&g, h, fluid, x, |j, d, r| {
-                drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r))
-            });
-            let mut walls = 0u32;
-            neighbors(&g, h, boundary, x, |j, d, r| {
-                drho += boundary.pos[j].w * vi.dot(k.grad(d, r));
-                walls += 1;
-            });
+            let (mut drho, walls) = ctx.velocity_divergence(vel, i);
             if nbr[i] + walls < MIN_DIVERGENCE_NEIGHBORS {
                 drho = 0.0;
             }

@@ -29,7 +29,7 @@ use crate::particles::Particles;
 use crate::physics::DIVERGENCE_WARM_START;
 use crate::recipe::{Pass, Phase, Solve, Total};
 use crate::uniforms::{SimUniforms, grid_uniforms};
-use common::Set;
+use common::{Ctx, Set};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
@@ -183,7 +183,8 @@ impl CpuSolver {
             pos: &statics.boundary,
             start: &statics.boundary_start,
         };
-        density::density(u, fluid, bnd, &self.p.id, &mut self.density, &mut self.nbr);
+        let ctx = Ctx::new(u, fluid, bnd);
+        density::density(&ctx, &self.p.id, &mut self.density, &mut self.nbr);
     }
 
     /// One full step: interprets `input.recipe` pass by pass.
@@ -218,28 +219,23 @@ impl CpuSolver {
             pos: &self.p.pos,
             start: &self.cell_start,
         };
+        let ctx = Ctx::new(u, fluid, bnd);
         match pass {
             Pass::CellId | Pass::Sort | Pass::Reorder | Pass::CellRange => self.grid_pass(u, pass),
             Pass::Density => self.compute_density(u, statics),
-            Pass::DfsphAlpha => {
-                dfsph_alpha::dfsph_alpha(u, fluid, bnd, &self.density, &mut self.alpha)
-            }
+            Pass::DfsphAlpha => dfsph_alpha::dfsph_alpha(&ctx, &self.density, &mut self.alpha),
             Pass::WarmStart(solve) => self.warm_start(solve),
             Pass::ResetWalls => self.wall.begin(),
             Pass::WallPressure(total) => self.wall_pressure(u, bnd, total),
             Pass::PressureAccel => pressure_accel::pressure_accel(
-                u,
-                fluid,
-                bnd,
+                &ctx,
                 &self.pr,
                 &self.wall.next,
                 &mut self.p.vel,
                 &mut self.amag,
             ),
             Pass::Predict(Solve::Divergence) => divergence::divergence(
-                u,
-                fluid,
-                bnd,
+                &ctx,
                 &self.p.vel,
                 &self.density,
                 &self.alpha,
@@ -252,9 +248,7 @@ impl CpuSolver {
             ),
             // the one `pressure` stage: a density-solve iteration (dfsph) or Tait (wcsph)
             Pass::Predict(Solve::Density) | Pass::Tait => pressure::pressure(
-                u,
-                fluid,
-                bnd,
+                &ctx,
                 &self.p.vel,
                 &self.density,
                 &self.alpha,
@@ -273,23 +267,20 @@ impl CpuSolver {
             }
             Pass::Iterate { solve, body } => self.iterate(u, solve, body, input, rep),
             Pass::Viscosity => {
-                viscosity::viscosity(u, fluid, &self.p.vel, &self.density, &mut self.accel)
+                viscosity::viscosity(&ctx, &self.p.vel, &self.density, &mut self.accel)
             }
             Pass::SurfaceNormal => {
-                surface_normal::surface_normal(u, fluid, &self.density, &mut self.normal)
+                surface_normal::surface_normal(&ctx, &self.density, &mut self.normal)
             }
             Pass::SurfaceTension { add } => surface_tension::surface_tension(
-                u,
-                fluid,
+                &ctx,
                 &self.density,
                 &self.normal,
                 &mut self.accel,
                 add,
             ),
             Pass::SeedForces => seed_forces::seed_forces(
-                u,
-                fluid,
-                bnd,
+                &ctx,
                 &self.p.id,
                 &self.p.vel,
                 &self.density,
@@ -373,9 +364,7 @@ impl CpuSolver {
             start: &self.cell_start,
         };
         wall_pressure::wall_pressure(
-            u,
-            fluid,
-            bnd,
+            &Ctx::new(u, fluid, bnd),
             &self.prt,
             &self.density,
             total.gravity(),

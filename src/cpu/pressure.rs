@@ -10,10 +10,8 @@
 //! Mirrors `shaders/pressure.wgsl`. Reads sets, `vel`, `density`, `alpha`; writes `kappa`, `pr`,
 //! `err`.
 
-use super::common::{Set, neighbors};
-use crate::kernel::CubicSpline;
+use super::common::Ctx;
 use crate::physics::JACOBI_OMEGA;
-use crate::uniforms::SimUniforms;
 use glam::Vec4;
 use rayon::prelude::*;
 
@@ -28,19 +26,9 @@ pub struct Out<'a> {
 }
 
 /// The stage for `i < u.n`.
-pub fn pressure(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
-    vel: &[Vec4],
-    density: &[f32],
-    alpha: &[f32],
-    out: Out<'_>,
-) {
-    let g = u.grid();
-    let n = u.n as usize;
-    let (m, h, dt, rho0) = (u.mass, u.h, u.dt, u.rho0);
-    let k = CubicSpline::new(h);
+pub fn pressure(ctx: &Ctx<'_>, vel: &[Vec4], density: &[f32], alpha: &[f32], out: Out<'_>) {
+    let Ctx { u, n, .. } = *ctx;
+    let (dt, rho0) = (u.dt, u.rho0);
     let dfsph = u.method == 0;
     out.kappa[..n]
         .par_iter_mut()
@@ -50,15 +38,7 @@ pub fn pressure(
         .for_each(|(i, ((kap, pr), err))| {
             let rho = density[i];
             if dfsph {
-                let x = fluid.pos[i].truncate();
-                let vi = vel[i].truncate();
-                let mut drho = 0.0f32;
-                neighbors(&g, h, fluid, x, |j, d, r| {
-                    drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r))
-                });
-                neighbors(&g, h, boundary, x, |j, d, r| {
-                    drho += boundary.pos[j].w * vi.dot(k.grad(d, r))
-                });
+                let (drho, _) = ctx.velocity_divergence(vel, i);
                 let rho_star = rho + dt * drho;
                 let old = *kap;
                 let new = (old + JACOBI_OMEGA * (rho_star - rho0) * alpha[i] / (dt * dt)).max(0.0);

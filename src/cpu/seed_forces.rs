@@ -3,37 +3,25 @@
 //! pᵢ (−Σₖ Ψₖ pᵢ/ρᵢ² ∇W_spiky), over the same (optionally capped) neighbour set as `density`.
 //! Mirrors `shaders/seed_forces.wgsl`. Reads sets, `id`, `vel`, `density`; writes `accel`.
 
-use super::common::{Set, neighbors, neighbors_capped};
+use super::common::{Ctx, neighbors_capped};
 use crate::kernel::SeedKernels;
 use crate::physics::seed_pressure;
-use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
 /// The stage for `i < u.n`.
-#[allow(clippy::too_many_arguments)]
-pub fn seed_forces(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
-    id: &[u32],
-    vel: &[Vec4],
-    density: &[f32],
-    accel: &mut [Vec4],
-) {
-    let g = u.grid();
-    let n = u.n as usize;
-    let (m, h) = (u.mass, u.h);
+pub fn seed_forces(ctx: &Ctx<'_>, id: &[u32], vel: &[Vec4], density: &[f32], accel: &mut [Vec4]) {
+    let Ctx { u, g, n, m, h, .. } = *ctx;
     let sk = SeedKernels::new(h);
     let nu = u.viscosity;
     accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
-        let x = fluid.pos[i].truncate();
+        let x = ctx.x(i);
         let vi = vel[i].truncate();
         let rho_i = density[i];
         let p_i = seed_pressure(u, rho_i);
         let mut ap = Vec3::ZERO;
         let mut av = Vec3::ZERO;
-        neighbors_capped(&g, h, fluid, x, id[i], u.step, u.seed_cap, |j, d, r| {
+        neighbors_capped(&g, h, ctx.fluid, x, id[i], u.step, u.seed_cap, |j, d, r| {
             if j == i {
                 return;
             }
@@ -43,8 +31,8 @@ pub fn seed_forces(
             av += (vel[j].truncate() - vi) * (m / rho_j * sk.visc_laplacian(r));
         });
         let mut a = ap / rho_i + av * nu;
-        neighbors(&g, h, boundary, x, |k, d, r| {
-            a -= sk.spiky_grad(d, r) * (boundary.pos[k].w * p_i / (rho_i * rho_i));
+        ctx.wall_nbrs(x, |k, d, r| {
+            a -= sk.spiky_grad(d, r) * (ctx.boundary.pos[k].w * p_i / (rho_i * rho_i));
         });
         *acc = a.extend(0.0);
     });

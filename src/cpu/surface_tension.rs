@@ -3,31 +3,27 @@
 //! Dispatched only when γ > 0. Mirrors `shaders/surface_tension.wgsl`.
 //! Reads the fluid set, `density`, `normal`; writes `accel` (adds when the viscosity pass ran).
 
-use super::common::{Set, neighbors};
+use super::common::Ctx;
 use crate::kernel::Cohesion;
-use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
-/// The stage for `i < u.n`.
+/// The stage for `i < u.n` (fluid set only).
 pub fn surface_tension(
-    u: &SimUniforms,
-    fluid: Set<'_>,
+    ctx: &Ctx<'_>,
     density: &[f32],
     normal: &[Vec4],
     accel: &mut [Vec4],
     add: bool,
 ) {
-    let g = u.grid();
-    let n = u.n as usize;
-    let (m, h) = (u.mass, u.h);
+    let Ctx { u, n, m, h, .. } = *ctx;
     let gamma = u.surface_tension;
     let coh_k = Cohesion::new(h);
     accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
-        let x = fluid.pos[i].truncate();
+        let x = ctx.x(i);
         let ni = normal[i].truncate();
         let mut a = Vec3::ZERO;
-        neighbors(&g, h, fluid, x, |j, d, r| {
+        ctx.fluid_nbrs(x, |j, d, r| {
             if j == i || r <= 0.0 {
                 return;
             }

@@ -3,33 +3,23 @@
 //! Fluid–fluid only (walls are free-slip). Dispatched only when ν > 0 or ε > 0.
 //! Mirrors `shaders/viscosity.wgsl`. Reads the fluid set, `vel`, `density`; writes `accel`.
 
-use super::common::{Set, neighbors};
-use crate::kernel::CubicSpline;
+use super::common::Ctx;
 use crate::physics::{c_visc, visc_eta2};
-use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
-/// The stage for `i < u.n` (overwrites `accel`).
-pub fn viscosity(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    vel: &[Vec4],
-    density: &[f32],
-    accel: &mut [Vec4],
-) {
-    let g = u.grid();
-    let n = u.n as usize;
-    let (m, h, dt) = (u.mass, u.h, u.dt);
-    let k = CubicSpline::new(h);
+/// The stage for `i < u.n` (overwrites `accel`; fluid set only).
+pub fn viscosity(ctx: &Ctx<'_>, vel: &[Vec4], density: &[f32], accel: &mut [Vec4]) {
+    let Ctx { u, n, m, h, k, .. } = *ctx;
+    let dt = u.dt;
     let c_visc = c_visc(u.viscosity);
     let c_xsph = u.xsph / dt;
     let eta2 = visc_eta2(h);
     accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
-        let x = fluid.pos[i].truncate();
+        let x = ctx.x(i);
         let vi = vel[i].truncate();
         let mut a = Vec3::ZERO;
-        neighbors(&g, h, fluid, x, |j, d, r| {
+        ctx.fluid_nbrs(x, |j, d, r| {
             let vj = vel[j].truncate();
             let vol = m / density[j];
             let vij = vi - vj;

@@ -11,32 +11,20 @@
 //! Mirrors `shaders/wall_pressure.wgsl`. Reads the fluid set, `prt` (total p/ρ²), `density`;
 //! writes `bpr` (p_k/ρ0²) for every boundary particle.
 
-use super::common::{Set, neighbors};
-use crate::kernel::CubicSpline;
-use crate::uniforms::SimUniforms;
+use super::common::Ctx;
 use glam::Vec3;
 use rayon::prelude::*;
 
 /// The stage for every boundary particle.
-pub fn wall_pressure(
-    u: &SimUniforms,
-    fluid: Set<'_>,
-    boundary: Set<'_>,
-    prt: &[f32],
-    density: &[f32],
-    gravity: bool,
-    bpr: &mut [f32],
-) {
-    let g = u.grid();
-    let h = u.h;
-    let k = CubicSpline::new(h);
+pub fn wall_pressure(ctx: &Ctx<'_>, prt: &[f32], density: &[f32], gravity: bool, bpr: &mut [f32]) {
+    let Ctx { u, k, .. } = *ctx;
     let grav = if gravity { u.gravity() } else { Vec3::ZERO };
     let inv_rho0_2 = 1.0 / (u.rho0 * u.rho0);
     let nb = u.n_boundary as usize;
     bpr[..nb].par_iter_mut().enumerate().for_each(|(b, out)| {
-        let x = boundary.pos[b].truncate();
+        let x = ctx.boundary.pos[b].truncate();
         let (mut sw, mut sp, mut sr) = (0.0f32, 0.0f32, Vec3::ZERO);
-        neighbors(&g, h, fluid, x, |f, d, r| {
+        ctx.fluid_nbrs(x, |f, d, r| {
             let w = k.w(r);
             let rho = density[f];
             sw += w;
