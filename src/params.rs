@@ -220,99 +220,45 @@ pub(crate) trait ParamField: Sized {
     fn from_value(v: &ParamValue) -> Option<Self>;
 }
 
-impl ParamField for f64 {
-    const KIND: ParamKind = ParamKind::Double;
-    fn to_value(&self) -> ParamValue {
-        ParamValue::Double(*self)
-    }
-    fn from_value(v: &ParamValue) -> Option<Self> {
-        match v {
-            ParamValue::Double(x) => Some(*x),
-            // ROS users type `ros2 param set /sph_fluid viscosity 1`: accept integers for doubles.
-            ParamValue::Integer(i) => Some(*i as f64),
-            _ => None,
+/// `impl ParamField` for a type carried by one [`ParamValue`] variant: the kind, how a value is
+/// built from `x: &Self`, and the match arms that read one back (anything else is `None`).
+macro_rules! param_field {
+    ($(#[$doc:meta])* $t:ty, $kind:ident, |$x:ident| $to:expr, $($pat:pat $(if $guard:expr)? => $from:expr),+ $(,)?) => {
+        $(#[$doc])*
+        impl ParamField for $t {
+            const KIND: ParamKind = ParamKind::$kind;
+            fn to_value(&self) -> ParamValue {
+                let $x = self;
+                $to
+            }
+            fn from_value(v: &ParamValue) -> Option<Self> {
+                match v {
+                    $($pat $(if $guard)? => $from,)+
+                    _ => None,
+                }
+            }
         }
-    }
+    };
 }
 
-impl ParamField for i64 {
-    const KIND: ParamKind = ParamKind::Integer;
-    fn to_value(&self) -> ParamValue {
-        ParamValue::Integer(*self)
-    }
-    fn from_value(v: &ParamValue) -> Option<Self> {
-        match v {
-            ParamValue::Integer(i) => Some(*i),
-            _ => None,
-        }
-    }
-}
-
-/// Counts and sizes: an `int64` parameter whose range starts at 0.
-impl ParamField for usize {
-    const KIND: ParamKind = ParamKind::Integer;
-    fn to_value(&self) -> ParamValue {
-        ParamValue::Integer(i64::try_from(*self).unwrap_or(i64::MAX))
-    }
-    fn from_value(v: &ParamValue) -> Option<Self> {
-        match v {
-            ParamValue::Integer(i) => usize::try_from(*i).ok(),
-            _ => None,
-        }
-    }
-}
-
-impl ParamField for bool {
-    const KIND: ParamKind = ParamKind::Bool;
-    fn to_value(&self) -> ParamValue {
-        ParamValue::Bool(*self)
-    }
-    fn from_value(v: &ParamValue) -> Option<Self> {
-        match v {
-            ParamValue::Bool(b) => Some(*b),
-            _ => None,
-        }
-    }
-}
-
-impl ParamField for String {
-    const KIND: ParamKind = ParamKind::String;
-    fn to_value(&self) -> ParamValue {
-        ParamValue::String(self.clone())
-    }
-    fn from_value(v: &ParamValue) -> Option<Self> {
-        match v {
-            ParamValue::String(s) => Some(s.clone()),
-            _ => None,
-        }
-    }
-}
-
-impl ParamField for Vec<String> {
-    const KIND: ParamKind = ParamKind::StringArray;
-    fn to_value(&self) -> ParamValue {
-        ParamValue::StringArray(self.clone())
-    }
-    fn from_value(v: &ParamValue) -> Option<Self> {
-        match v {
-            ParamValue::StringArray(a) => Some(a.clone()),
-            _ => None,
-        }
-    }
-}
-
-impl ParamField for [f64; 3] {
-    const KIND: ParamKind = ParamKind::DoubleArray;
-    fn to_value(&self) -> ParamValue {
-        ParamValue::DoubleArray(self.to_vec())
-    }
-    fn from_value(v: &ParamValue) -> Option<Self> {
-        match v {
-            ParamValue::DoubleArray(a) if a.len() == 3 => Some([a[0], a[1], a[2]]),
-            _ => None,
-        }
-    }
-}
+param_field!(f64, Double, |x| ParamValue::Double(*x),
+    ParamValue::Double(x) => Some(*x),
+    // ROS users type `ros2 param set /sph_fluid viscosity 1`: accept integers for doubles.
+    ParamValue::Integer(i) => Some(*i as f64),
+);
+param_field!(i64, Integer, |x| ParamValue::Integer(*x), ParamValue::Integer(i) => Some(*i));
+param_field!(
+    /// Counts and sizes: an `int64` parameter whose range starts at 0.
+    usize, Integer, |x| ParamValue::Integer(i64::try_from(*x).unwrap_or(i64::MAX)),
+    ParamValue::Integer(i) => usize::try_from(*i).ok(),
+);
+param_field!(bool, Bool, |x| ParamValue::Bool(*x), ParamValue::Bool(b) => Some(*b));
+param_field!(String, String, |x| ParamValue::String(x.clone()),
+    ParamValue::String(s) => Some(s.clone()));
+param_field!(Vec<String>, StringArray, |x| ParamValue::StringArray(x.clone()),
+    ParamValue::StringArray(a) => Some(a.clone()));
+param_field!([f64; 3], DoubleArray, |x| ParamValue::DoubleArray(x.to_vec()),
+    ParamValue::DoubleArray(a) if a.len() == 3 => Some([a[0], a[1], a[2]]));
 
 /// The solver method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
