@@ -1,6 +1,9 @@
 //! Core tests on the CPU reference backend: neighbour search, conservation, determinism,
 //! scene/parameter errors, emitters, the pipeline assembly and the rollback guard.
 
+mod common;
+
+use common::FEATURE_STAGES;
 use glam::{Vec3, Vec4};
 use sph_fluid::backend::{Backend, BackendReport, Frame, Statics, StepInput, Unmade};
 use sph_fluid::cpu::common::{Set, neighbors};
@@ -345,14 +348,7 @@ fn sinks_remove_particles_and_the_pipeline_skips_disabled_features() {
     let mut sim = Simulation::new(tiny_dam());
     let minimal = sim.features();
     let stages = minimal.recipe().stages(|_| 1);
-    for s in [
-        Stage::Viscosity,
-        Stage::SurfaceNormal,
-        Stage::SurfaceTension,
-        Stage::Emit,
-        Stage::Sink,
-        Stage::SeedForces,
-    ] {
+    for s in FEATURE_STAGES.into_iter().chain([Stage::SeedForces]) {
         assert!(
             !stages.contains(&s) || (s == Stage::Viscosity && minimal.viscosity),
             "{s} in {stages:?}"

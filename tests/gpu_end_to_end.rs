@@ -4,9 +4,9 @@
 
 mod common;
 
-use common::{ctx, setup};
+use common::{FEATURE_STAGES, SOLVE, ctx, setup};
 use glam::{Vec3, Vec4};
-use sph_fluid::backend::{Backend, Frame, SolveSettings, StepInput};
+use sph_fluid::backend::{Backend, Frame, StepInput};
 use sph_fluid::choice::{BackendChoice, make_backend};
 use sph_fluid::emit::{EmitterDef, SinkDef};
 use sph_fluid::gpu::record::recorded_passes;
@@ -369,12 +369,7 @@ fn emit_and_sink_match_cpu() {
 /// recipe's order with the GPU's iteration counts.
 fn check_dispatches(minimal: bool, cand: &[(Vec3, Vec3)]) -> Vec<(Pass, Stage)> {
     let c = ctx().expect("GPU adapter");
-    let solve = SolveSettings {
-        density_tol: 5e-4,
-        divergence_tol: 1e-3,
-        min_iters: 2,
-        max_iters: 100,
-    };
+    let solve = SOLVE;
     let (sim, statics, p) = setup(nozzle_scene(minimal));
     let mut gpu = GpuSolver::new(c, &statics, &p).expect("gpu");
     let mut f = sim.features();
@@ -425,31 +420,18 @@ fn dispatches_follow_the_recipe() {
     let minimal = check_dispatches(true, &[]);
     eprintln!("minimal: {} dispatches {minimal:?}", minimal.len());
     let stages: Vec<Stage> = minimal.iter().map(|t| t.1).collect();
-    for s in [
-        Stage::Viscosity,
-        Stage::SurfaceNormal,
-        Stage::SurfaceTension,
-        Stage::Emit,
-        Stage::Sink,
-        Stage::Divergence,
-        Stage::DfsphAlpha,
-    ] {
+    // what the features and the DFSPH divergence solve add
+    let optional = FEATURE_STAGES
+        .into_iter()
+        .chain([Stage::Divergence, Stage::DfsphAlpha]);
+    for s in optional.clone() {
         assert!(!stages.contains(&s), "{s} dispatched in the minimal scene");
     }
     let cand = [(Vec3::new(0.15, 0.05, 0.25), Vec3::new(0.0, 0.0, -1.0))];
     let full = check_dispatches(false, &cand);
     eprintln!("full: {} dispatches", full.len());
     let stages: Vec<Stage> = full.iter().map(|t| t.1).collect();
-    for s in [
-        Stage::Viscosity,
-        Stage::SurfaceNormal,
-        Stage::SurfaceTension,
-        Stage::Emit,
-        Stage::Sink,
-        Stage::Divergence,
-        Stage::DfsphAlpha,
-        Stage::Control,
-    ] {
+    for s in optional.chain([Stage::Control]) {
         assert!(stages.contains(&s), "{s} missing in the full scene");
     }
 }
@@ -461,12 +443,7 @@ fn nan_state_is_detected_and_restored_on_the_device() {
     let mut gpu = GpuSolver::new(c, &statics, &p).expect("gpu");
     let recipe = sim.features().recipe();
     let u = sim.uniforms(1e-4);
-    let solve = SolveSettings {
-        density_tol: 5e-4,
-        divergence_tol: 1e-3,
-        min_iters: 2,
-        max_iters: 100,
-    };
+    let solve = SOLVE;
     let input = StepInput {
         u: &u,
         recipe: &recipe,

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{STAGE_REL_TOL, assert_close, ctx, setup, xyz};
+use common::{SOLVE, STAGE_REL_TOL, assert_close, ctx, setup, xyz};
 use glam::Vec4;
 use sph_fluid::Method;
 use sph_fluid::backend::{Backend, BackendReport, SolveSettings, Statics, StepInput};
@@ -40,12 +40,7 @@ fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
     let dt = (sim.adaptive_dt()).min(1e-3) as f32;
     let mut u = sim.uniforms(dt);
     tweak(&mut u);
-    let solve = SolveSettings {
-        density_tol: 5e-4,
-        divergence_tol: 1e-3,
-        min_iters: 2,
-        max_iters: 100,
-    };
+    let solve = SOLVE;
     let recipe = sim.features().recipe();
     for k in 0..15 {
         let mut uk = u;
@@ -107,6 +102,11 @@ impl Fx {
         self.gpu
             .run_stage(pipe, &u, &solve, threads as u32)
             .expect("GPU buffer I/O");
+    }
+    /// Compares the xyz of the GPU's vec4 buffer `buf` with the CPU's `cpu`.
+    fn assert_vec4(&self, name: &str, buf: &str, cpu: &[Vec4]) {
+        let gpu: Vec<Vec4> = self.gpu.read(buf, self.n).expect("GPU buffer I/O");
+        assert_close(name, &xyz(&gpu), &xyz(cpu), STAGE_REL_TOL);
     }
     fn run_cell_range(&mut self) {
         let u = self.u;
@@ -520,38 +520,18 @@ fn viscosity_and_surface_tension_match_cpu() {
     let mut acc = vec![Vec4::ZERO; n];
     cpu::viscosity::viscosity(&ctx, &p.vel, &rho, &mut acc);
     fx.run(Pipe::Viscosity, n);
-    assert_close(
-        "viscosity",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-        &xyz(&acc),
-        STAGE_REL_TOL,
-    );
+    fx.assert_vec4("viscosity", "accel", &acc);
     let mut nrm = vec![Vec4::ZERO; n];
     cpu::surface_normal::surface_normal(&ctx, &rho, &mut nrm);
     fx.run(Pipe::SurfaceNormal, n);
-    assert_close(
-        "surface_normal",
-        &xyz(&fx.gpu.read::<Vec4>("normal", n).expect("GPU buffer I/O")),
-        &xyz(&nrm),
-        STAGE_REL_TOL,
-    );
+    fx.assert_vec4("surface_normal", "normal", &nrm);
     cpu::surface_tension::surface_tension(&ctx, &rho, &nrm, &mut acc, true);
     fx.run(Pipe::SurfaceTensionAdd, n);
-    assert_close(
-        "surface_tension",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-        &xyz(&acc),
-        STAGE_REL_TOL,
-    );
+    fx.assert_vec4("surface_tension", "accel", &acc);
     // without the viscosity pass it overwrites `accel`
     cpu::surface_tension::surface_tension(&ctx, &rho, &nrm, &mut acc, false);
     fx.run(Pipe::SurfaceTensionSet, n);
-    assert_close(
-        "surface_tension_set",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-        &xyz(&acc),
-        STAGE_REL_TOL,
-    );
+    fx.assert_vec4("surface_tension_set", "accel", &acc);
 }
 
 #[test]
@@ -568,61 +548,63 @@ fn seed_forces_matches_cpu() {
         let mut acc = vec![Vec4::ZERO; n];
         cpu::seed_forces::seed_forces(&st.ctx(), &st.p.id, &st.p.vel, &rho, &mut acc);
         fx.run(Pipe::SeedForces, n);
-        assert_close(
-            &format!("seed_forces_{cap}"),
-            &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-            &xyz(&acc),
-            STAGE_REL_TOL,
-        );
+        fx.assert_vec4(&format!("seed_forces_{cap}"), "accel", &acc);
     }
+}
+
+/// Integrates the sorted state with accelerations `acc(i)` on both sides: the CPU once per entry
+/// of `flags`, the GPU once per entry of `pipes`; compares positions and velocities
+/// (`{tag}_pos`, `{tag}_vel`) and the escape/clamp flags, and returns the CPU's flags.
+fn integrate_case(
+    mut fx: Fx,
+    tag: &str,
+    acc: impl Fn(usize) -> Vec4,
+    flags: &[u32],
+    pipes: &[Pipe],
+) -> Vec<u32> {
+    fx.sorted();
+    let n = fx.n;
+    let p = fx.cpu.particles().clone();
+    let acc: Vec<Vec4> = (0..n).map(acc).collect();
+    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
+    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
+    let (mut vel, mut pos, mut out) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
+    for &f in flags {
+        let mut u = fx.u;
+        u.flags = f;
+        let obstacles = &fx.statics.obstacles;
+        cpu::integrate::integrate(&u, obstacles, &acc, &mut vel, &mut pos, &mut out);
+    }
+    for &pipe in pipes {
+        fx.run(pipe, n);
+    }
+    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
+    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
+    let pos_tag = format!("{tag}_pos");
+    assert_close(&pos_tag, &xyz(&gp), &xyz(&pos[..n]), STAGE_REL_TOL);
+    let vel_tag = format!("{tag}_vel");
+    assert_close(&vel_tag, &xyz(&gv), &xyz(&vel[..n]), STAGE_REL_TOL);
+    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
+    assert_eq!(gf, out[..n].to_vec(), "escape/clamp flags");
+    out
 }
 
 #[test]
 fn integrate_matches_cpu() {
-    let Some(mut fx) = fixture(Method::Wcsph, |u| {
+    let Some(fx) = fixture(Method::Wcsph, |u| {
         u.flags = FLAG_ACCEL;
         u.max_speed = 0.3;
         u.dt = 0.01; // large, so the escape guard and the clamp fire
     }) else {
         return;
     };
-    fx.sorted();
-    let n = fx.n;
-    let p = fx.cpu.particles().clone();
-    let acc: Vec<Vec4> = (0..n)
-        .map(|i| Vec4::new((i % 7) as f32 - 3.0, 0.5, -2.0, 0.0))
-        .collect();
-    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
-    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
-    let (mut vel, mut pos, mut flags) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
-    let mut ku = fx.u;
-    ku.flags = FLAG_KICK | FLAG_ACCEL;
-    cpu::integrate::integrate(
-        &ku,
-        &fx.statics.obstacles,
-        &acc,
-        &mut vel,
-        &mut pos,
-        &mut flags,
+    let flags = integrate_case(
+        fx,
+        "integrate",
+        |i| Vec4::new((i % 7) as f32 - 3.0, 0.5, -2.0, 0.0),
+        &[FLAG_KICK | FLAG_ACCEL, FLAG_DRIFT],
+        &[Pipe::IntegrateKick, Pipe::IntegrateDrift],
     );
-    let mut du = fx.u;
-    du.flags = FLAG_DRIFT;
-    cpu::integrate::integrate(
-        &du,
-        &fx.statics.obstacles,
-        &acc,
-        &mut vel,
-        &mut pos,
-        &mut flags,
-    );
-    fx.run(Pipe::IntegrateKick, n);
-    fx.run(Pipe::IntegrateDrift, n);
-    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
-    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
-    assert_close("integrate_pos", &xyz(&gp), &xyz(&pos[..n]), STAGE_REL_TOL);
-    assert_close("integrate_vel", &xyz(&gv), &xyz(&vel[..n]), STAGE_REL_TOL);
-    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
-    assert_eq!(gf, flags[..n].to_vec(), "escape/clamp flags");
     assert!(
         flags.iter().any(|&f| f != 0),
         "the guard should fire in this test"
@@ -632,48 +614,19 @@ fn integrate_matches_cpu() {
 /// `integrate.seed`: the seed's kick (with its forces) and drift in one pass.
 #[test]
 fn integrate_seed_matches_cpu() {
-    let Some(mut fx) = fixture(Method::Seed, |u| {
+    let Some(fx) = fixture(Method::Seed, |u| {
         u.max_speed = 0.3;
         u.dt = 0.01; // large, so the escape guard and the clamp fire
     }) else {
         return;
     };
-    fx.sorted();
-    let n = fx.n;
-    let p = fx.cpu.particles().clone();
-    let acc: Vec<Vec4> = (0..n)
-        .map(|i| Vec4::new(0.5, (i % 5) as f32 - 2.0, 1.5, 0.0))
-        .collect();
-    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
-    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
-    let (mut vel, mut pos, mut flags) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
-    let mut su = fx.u;
-    su.flags = Phase::KickDrift.flags();
-    cpu::integrate::integrate(
-        &su,
-        &fx.statics.obstacles,
-        &acc,
-        &mut vel,
-        &mut pos,
-        &mut flags,
+    integrate_case(
+        fx,
+        "integrate_seed",
+        |i| Vec4::new(0.5, (i % 5) as f32 - 2.0, 1.5, 0.0),
+        &[Phase::KickDrift.flags()],
+        &[Pipe::IntegrateSeed],
     );
-    fx.run(Pipe::IntegrateSeed, n);
-    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
-    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
-    assert_close(
-        "integrate_seed_pos",
-        &xyz(&gp),
-        &xyz(&pos[..n]),
-        STAGE_REL_TOL,
-    );
-    assert_close(
-        "integrate_seed_vel",
-        &xyz(&gv),
-        &xyz(&vel[..n]),
-        STAGE_REL_TOL,
-    );
-    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
-    assert_eq!(gf, flags[..n].to_vec(), "escape/clamp flags");
 }
 
 /// `Excess` (GPU: `reduce.excess` + `control.finish`): the mean compression and WCSPH's

@@ -3,15 +3,33 @@
 #![allow(dead_code)]
 
 use sph_fluid::Scene;
-use sph_fluid::backend::Statics;
+use sph_fluid::backend::{SolveSettings, Statics};
 use sph_fluid::cpu::CpuSolver;
 use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuSolver};
 use sph_fluid::particles::Particles;
+use sph_fluid::recipe::Stage;
 use sph_fluid::solver::Simulation;
 
 /// Relative tolerance of a float stage after one application, against the field's largest
 /// magnitude (GPU FMA contraction and reassociation differ from the CPU in the last bits).
 pub const STAGE_REL_TOL: f64 = 1e-5;
+
+/// The solver settings of the GPU tests' single steps: tight tolerances, 2 to 100 iterations.
+pub const SOLVE: SolveSettings = SolveSettings {
+    density_tol: 5e-4,
+    divergence_tol: 1e-3,
+    min_iters: 2,
+    max_iters: 100,
+};
+
+/// The stages that only an enabled feature (viscosity, surface tension, emitters, sinks) adds.
+pub const FEATURE_STAGES: [Stage; 5] = [
+    Stage::Viscosity,
+    Stage::SurfaceNormal,
+    Stage::SurfaceTension,
+    Stage::Emit,
+    Stage::Sink,
+];
 
 /// A device on any adapter (lavapipe in CI), or None when there is none and SPH_REQUIRE_GPU is
 /// not set (then the test is skipped with a message). Under SPH_REQUIRE_GPU=1 no adapter fails.
