@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{FEATURE_STAGES, SOLVE, ctx, setup};
+use common::{FEATURE_STAGES, SOLVE, ctx, plain_input, setup};
 use glam::{Vec3, Vec4};
 use sph_fluid::backend::{Backend, Frame, StepInput};
 use sph_fluid::choice::{BackendChoice, make_backend};
@@ -443,15 +443,7 @@ fn nan_state_is_detected_and_restored_on_the_device() {
     let mut gpu = GpuSolver::new(c, &statics, &p).expect("gpu");
     let recipe = sim.features().recipe();
     let u = sim.uniforms(1e-4);
-    let solve = SOLVE;
-    let input = StepInput {
-        u: &u,
-        recipe: &recipe,
-        solve: &solve,
-        statics: &statics,
-        sinks: &[],
-        candidates: &[],
-    };
+    let input = plain_input(&u, &recipe, &statics);
     let mut bad: Particles = p.clone();
     bad.vel[3] = Vec4::new(f32::NAN, 0.0, 0.0, 0.0);
     gpu.load(&bad);

@@ -6,10 +6,10 @@
 
 mod common;
 
-use common::{SOLVE, STAGE_REL_TOL, assert_close, ctx, setup, xyz};
+use common::{SOLVE, STAGE_REL_TOL, assert_close, ctx, plain_input, setup, xyz};
 use glam::Vec4;
 use sph_fluid::Method;
-use sph_fluid::backend::{Backend, BackendReport, SolveSettings, Statics, StepInput};
+use sph_fluid::backend::{Backend, BackendReport, Statics};
 use sph_fluid::cpu::common::{Ctx, Set};
 use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
@@ -25,7 +25,6 @@ struct Fx {
     cpu: CpuSolver,
     gpu: GpuSolver,
     u: SimUniforms,
-    solve: SolveSettings,
     statics: Statics,
     n: usize,
     nb: usize,
@@ -40,19 +39,11 @@ fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
     let dt = (sim.adaptive_dt()).min(1e-3) as f32;
     let mut u = sim.uniforms(dt);
     tweak(&mut u);
-    let solve = SOLVE;
     let recipe = sim.features().recipe();
     for k in 0..15 {
         let mut uk = u;
         uk.step = k;
-        let r = cpu.step(&StepInput {
-            u: &uk,
-            recipe: &recipe,
-            solve: &solve,
-            statics: &statics,
-            sinks: &[],
-            candidates: &[],
-        });
+        let r = cpu.step(&plain_input(&uk, &recipe, &statics));
         assert!(r.finite);
     }
     let gpu = GpuSolver::new(c, &statics, cpu.particles()).expect("GPU solver");
@@ -63,7 +54,6 @@ fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
         cpu,
         gpu,
         u,
-        solve,
         statics,
         n,
         nb,
@@ -98,9 +88,8 @@ impl Fx {
     }
     fn run(&mut self, pipe: Pipe, threads: usize) {
         let u = self.u;
-        let solve = self.solve;
         self.gpu
-            .run_stage(pipe, &u, &solve, threads as u32)
+            .run_stage(pipe, &u, &SOLVE, threads as u32)
             .expect("GPU buffer I/O");
     }
     /// Compares the xyz of the GPU's vec4 buffer `buf` with the CPU's `cpu`.
@@ -110,8 +99,7 @@ impl Fx {
     }
     fn run_cell_range(&mut self) {
         let u = self.u;
-        let solve = self.solve;
-        self.gpu.run_cell_range(&u, &solve).expect("GPU buffer I/O");
+        self.gpu.run_cell_range(&u, &SOLVE).expect("GPU buffer I/O");
     }
 }
 
@@ -652,15 +640,8 @@ fn excess_matches_cpu() {
         }
         .recipe();
         let u = fx.u;
-        let (solve, statics) = (fx.solve, fx.statics.clone());
-        let input = StepInput {
-            u: &u,
-            recipe: &recipe,
-            solve: &solve,
-            statics: &statics,
-            sinks: &[],
-            candidates: &[],
-        };
+        let statics = fx.statics.clone();
+        let input = plain_input(&u, &recipe, &statics);
         let mut rep = BackendReport::default();
         fx.cpu.run(&u, Pass::Excess, &input, &mut rep);
         fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);

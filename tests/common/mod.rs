@@ -3,12 +3,13 @@
 #![allow(dead_code)]
 
 use sph_fluid::Scene;
-use sph_fluid::backend::{SolveSettings, Statics};
+use sph_fluid::backend::{SolveSettings, Statics, StepInput};
 use sph_fluid::cpu::CpuSolver;
 use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuSolver};
 use sph_fluid::particles::Particles;
-use sph_fluid::recipe::Stage;
+use sph_fluid::recipe::{Recipe, Stage};
 use sph_fluid::solver::Simulation;
+use sph_fluid::uniforms::SimUniforms;
 
 /// Relative tolerance of a float stage after one application, against the field's largest
 /// magnitude (GPU FMA contraction and reassociation differ from the CPU in the last bits).
@@ -21,6 +22,22 @@ pub const SOLVE: SolveSettings = SolveSettings {
     min_iters: 2,
     max_iters: 100,
 };
+
+/// A step's input under [`SOLVE`] with no sinks and no nozzle candidates.
+pub fn plain_input<'a>(
+    u: &'a SimUniforms,
+    recipe: &'a Recipe,
+    statics: &'a Statics,
+) -> StepInput<'a> {
+    StepInput {
+        u,
+        recipe,
+        solve: &SOLVE,
+        statics,
+        sinks: &[],
+        candidates: &[],
+    }
+}
 
 /// The stages that only an enabled feature (viscosity, surface tension, emitters, sinks) adds.
 pub const FEATURE_STAGES: [Stage; 5] = [
