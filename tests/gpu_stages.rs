@@ -6,15 +6,16 @@
 
 mod common;
 
-use common::{STAGE_REL_TOL, assert_close, ctx, setup, xyz};
+use common::{SOLVE, STAGE_REL_TOL, assert_close, ctx, plain_input, setup, xyz};
 use glam::Vec4;
 use sph_fluid::Method;
-use sph_fluid::backend::{Backend, BackendReport, SolveSettings, Statics, StepInput};
-use sph_fluid::cpu::common::Set;
+use sph_fluid::backend::{Backend, BackendReport, Statics};
+use sph_fluid::cpu::common::{Ctx, Set};
 use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
 use sph_fluid::gpu::layout::Control;
 use sph_fluid::gpu::stages::Pipe;
+use sph_fluid::particles::Particles;
 use sph_fluid::physics;
 use sph_fluid::recipe::{Features, Pass, Phase, Solve, Total};
 use sph_fluid::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
@@ -24,7 +25,6 @@ struct Fx {
     cpu: CpuSolver,
     gpu: GpuSolver,
     u: SimUniforms,
-    solve: SolveSettings,
     statics: Statics,
     n: usize,
     nb: usize,
@@ -39,24 +39,11 @@ fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
     let dt = (sim.adaptive_dt()).min(1e-3) as f32;
     let mut u = sim.uniforms(dt);
     tweak(&mut u);
-    let solve = SolveSettings {
-        density_tol: 5e-4,
-        divergence_tol: 1e-3,
-        min_iters: 2,
-        max_iters: 100,
-    };
     let recipe = sim.features().recipe();
     for k in 0..15 {
         let mut uk = u;
         uk.step = k;
-        let r = cpu.step(&StepInput {
-            u: &uk,
-            recipe: &recipe,
-            solve: &solve,
-            statics: &statics,
-            sinks: &[],
-            candidates: &[],
-        });
+        let r = cpu.step(&plain_input(&uk, &recipe, &statics));
         assert!(r.finite);
     }
     let gpu = GpuSolver::new(c, &statics, cpu.particles()).expect("GPU solver");
@@ -67,7 +54,6 @@ fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
         cpu,
         gpu,
         u,
-        solve,
         statics,
         n,
         nb,
@@ -102,15 +88,55 @@ impl Fx {
     }
     fn run(&mut self, pipe: Pipe, threads: usize) {
         let u = self.u;
-        let solve = self.solve;
         self.gpu
-            .run_stage(pipe, &u, &solve, threads as u32)
+            .run_stage(pipe, &u, &SOLVE, threads as u32)
             .expect("GPU buffer I/O");
+    }
+    /// Compares the xyz of the GPU's vec4 buffer `buf` with the CPU's `cpu`.
+    fn assert_vec4(&self, name: &str, buf: &str, cpu: &[Vec4]) {
+        let gpu: Vec<Vec4> = self.gpu.read(buf, self.n).expect("GPU buffer I/O");
+        assert_close(name, &xyz(&gpu), &xyz(cpu), STAGE_REL_TOL);
     }
     fn run_cell_range(&mut self) {
         let u = self.u;
-        let solve = self.solve;
-        self.gpu.run_cell_range(&u, &solve).expect("GPU buffer I/O");
+        self.gpu.run_cell_range(&u, &SOLVE).expect("GPU buffer I/O");
+    }
+}
+
+/// A copy of the fixture's sorted CPU state, so that a CPU stage can read it while the GPU runs.
+struct Sorted {
+    u: SimUniforms,
+    p: Particles,
+    start: Vec<u32>,
+    bpos: Vec<Vec4>,
+    bstart: Vec<u32>,
+}
+
+impl Sorted {
+    /// The CPU stage context over the copy.
+    fn ctx(&self) -> Ctx<'_> {
+        let fluid = Set {
+            pos: &self.p.pos,
+            start: &self.start,
+        };
+        let bnd = Set {
+            pos: &self.bpos,
+            start: &self.bstart,
+        };
+        Ctx::new(&self.u, fluid, bnd)
+    }
+}
+
+impl Fx {
+    /// Copies the sorted CPU state (after [`Fx::sorted`]).
+    fn copy(&self) -> Sorted {
+        Sorted {
+            u: self.u,
+            p: self.cpu.particles().clone(),
+            start: self.cpu.cell_start.clone(),
+            bpos: self.statics.boundary.clone(),
+            bstart: self.statics.boundary_start.clone(),
+        }
     }
 }
 
@@ -244,22 +270,10 @@ fn dfsph_alpha_matches_cpu() {
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
     fx.run(Pipe::DfsphAlpha, fx.n);
     let s = fx.read_s();
-    let (bpos, bstart) = (&fx.statics.boundary, &fx.statics.boundary_start);
-    let p = fx.cpu.particles();
+    let st = fx.copy();
+    let p = &st.p;
     let mut alpha = vec![0.0; fx.n];
-    cpu::dfsph_alpha::dfsph_alpha(
-        &fx.u,
-        Set {
-            pos: &p.pos,
-            start: &fx.cpu.cell_start,
-        },
-        Set {
-            pos: bpos,
-            start: bstart,
-        },
-        &rho,
-        &mut alpha,
-    );
+    cpu::dfsph_alpha::dfsph_alpha(&st.ctx(), &rho, &mut alpha);
     assert_close("dfsph_alpha", &col(&s, 1), &alpha, STAGE_REL_TOL);
     let kv: Vec<f32> = (0..fx.n)
         .map(|i| p.kappa_v[i] * physics::DIVERGENCE_WARM_START)
@@ -281,22 +295,10 @@ fn solve_case(density: bool) {
     fx.sorted();
     let n = fx.n;
     let rho = fx.cpu.density.clone();
-    let (bpos, bstart) = (
-        fx.statics.boundary.clone(),
-        fx.statics.boundary_start.clone(),
-    );
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
-    let bnd = Set {
-        pos: &bpos,
-        start: &bstart,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     let mut alpha = vec![0.0; n];
-    cpu::dfsph_alpha::dfsph_alpha(&fx.u, fluid, bnd, &rho, &mut alpha);
+    cpu::dfsph_alpha::dfsph_alpha(&ctx, &rho, &mut alpha);
     fx.write_s(|i| [rho[i], alpha[i], 0.0, 0.0]);
     let (mut k, mut kv, mut pr, mut err) = (
         p.kappa.clone(),
@@ -306,9 +308,7 @@ fn solve_case(density: bool) {
     );
     if density {
         cpu::pressure::pressure(
-            &fx.u,
-            fluid,
-            bnd,
+            &ctx,
             &p.vel,
             &rho,
             &alpha,
@@ -322,9 +322,7 @@ fn solve_case(density: bool) {
     } else {
         let nbr = fx.cpu.nbr.clone();
         cpu::divergence::divergence(
-            &fx.u,
-            fluid,
-            bnd,
+            &ctx,
             &p.vel,
             &rho,
             &alpha,
@@ -400,29 +398,17 @@ fn wall_pressure_and_pressure_accel_match_cpu() {
         .map(|i| physics::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
         .collect();
     fx.write_s(|i| [rho[i], 0.0, pr[i], 0.0]);
-    let (bpos, bstart) = (
-        fx.statics.boundary.clone(),
-        fx.statics.boundary_start.clone(),
-    );
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
-    let bnd = Set {
-        pos: &bpos,
-        start: &bstart,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     let mut bpr = vec![0.0; fx.nb];
-    cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &pr, &rho, true, &mut bpr);
+    cpu::wall_pressure::wall_pressure(&ctx, &pr, &rho, true, &mut bpr);
     fx.run(Pipe::WallPressurePr, fx.nb);
     let g: Vec<f32> = fx.gpu.read("bpr", fx.nb).expect("GPU buffer I/O");
     assert!(bpr.iter().any(|&x| x > 0.0), "walls must carry pressure");
     assert_close("wall_pressure_pr", &g, &bpr, STAGE_REL_TOL);
     let mut vel = p.vel.clone();
     let mut amag = vec![0.0; n];
-    cpu::pressure_accel::pressure_accel(&fx.u, fluid, bnd, &pr, &bpr, &mut vel, &mut amag);
+    cpu::pressure_accel::pressure_accel(&ctx, &pr, &bpr, &mut vel, &mut amag);
     fx.run(Pipe::PressureAccel, n);
     let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
     let dv_g: Vec<f32> = gv
@@ -457,20 +443,8 @@ fn wall_pressure_solves_match_cpu() {
     let n = fx.n;
     let rho = fx.cpu.density.clone();
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
-    let (bpos, bstart) = (
-        fx.statics.boundary.clone(),
-        fx.statics.boundary_start.clone(),
-    );
-    let bnd = Set {
-        pos: &bpos,
-        start: &bstart,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     for (key, pipe, kappa_v, gravity) in [
         ("wall_pressure.kappa", Pipe::WallPressureKappa, false, true),
         (
@@ -484,7 +458,7 @@ fn wall_pressure_solves_match_cpu() {
             .map(|i| if kappa_v { p.kappa_v[i] } else { p.kappa[i] } / rho[i])
             .collect();
         let mut next = vec![0.0; fx.nb];
-        cpu::wall_pressure::wall_pressure(&fx.u, fluid, bnd, &prt, &rho, gravity, &mut next);
+        cpu::wall_pressure::wall_pressure(&ctx, &prt, &rho, gravity, &mut next);
         assert!(
             next.iter().any(|&x| x > 0.0),
             "{key}: walls must carry pressure"
@@ -529,47 +503,23 @@ fn viscosity_and_surface_tension_match_cpu() {
     let n = fx.n;
     let rho = fx.cpu.density.clone();
     fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-    let p = fx.cpu.particles().clone();
-    let cs = fx.cpu.cell_start.clone();
-    let fluid = Set {
-        pos: &p.pos,
-        start: &cs,
-    };
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
     let mut acc = vec![Vec4::ZERO; n];
-    cpu::viscosity::viscosity(&fx.u, fluid, &p.vel, &rho, &mut acc);
+    cpu::viscosity::viscosity(&ctx, &p.vel, &rho, &mut acc);
     fx.run(Pipe::Viscosity, n);
-    assert_close(
-        "viscosity",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-        &xyz(&acc),
-        STAGE_REL_TOL,
-    );
+    fx.assert_vec4("viscosity", "accel", &acc);
     let mut nrm = vec![Vec4::ZERO; n];
-    cpu::surface_normal::surface_normal(&fx.u, fluid, &rho, &mut nrm);
+    cpu::surface_normal::surface_normal(&ctx, &rho, &mut nrm);
     fx.run(Pipe::SurfaceNormal, n);
-    assert_close(
-        "surface_normal",
-        &xyz(&fx.gpu.read::<Vec4>("normal", n).expect("GPU buffer I/O")),
-        &xyz(&nrm),
-        STAGE_REL_TOL,
-    );
-    cpu::surface_tension::surface_tension(&fx.u, fluid, &rho, &nrm, &mut acc, true);
+    fx.assert_vec4("surface_normal", "normal", &nrm);
+    cpu::surface_tension::surface_tension(&ctx, &rho, &nrm, &mut acc, true);
     fx.run(Pipe::SurfaceTensionAdd, n);
-    assert_close(
-        "surface_tension",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-        &xyz(&acc),
-        STAGE_REL_TOL,
-    );
+    fx.assert_vec4("surface_tension", "accel", &acc);
     // without the viscosity pass it overwrites `accel`
-    cpu::surface_tension::surface_tension(&fx.u, fluid, &rho, &nrm, &mut acc, false);
+    cpu::surface_tension::surface_tension(&ctx, &rho, &nrm, &mut acc, false);
     fx.run(Pipe::SurfaceTensionSet, n);
-    assert_close(
-        "surface_tension_set",
-        &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-        &xyz(&acc),
-        STAGE_REL_TOL,
-    );
+    fx.assert_vec4("surface_tension_set", "accel", &acc);
 }
 
 #[test]
@@ -582,83 +532,67 @@ fn seed_forces_matches_cpu() {
         let n = fx.n;
         let rho = fx.cpu.density.clone();
         fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
-        let (bpos, bstart) = (
-            fx.statics.boundary.clone(),
-            fx.statics.boundary_start.clone(),
-        );
-        let p = fx.cpu.particles().clone();
+        let st = fx.copy();
         let mut acc = vec![Vec4::ZERO; n];
-        cpu::seed_forces::seed_forces(
-            &fx.u,
-            Set {
-                pos: &p.pos,
-                start: &fx.cpu.cell_start,
-            },
-            Set {
-                pos: &bpos,
-                start: &bstart,
-            },
-            &p.id,
-            &p.vel,
-            &rho,
-            &mut acc,
-        );
+        cpu::seed_forces::seed_forces(&st.ctx(), &st.p.id, &st.p.vel, &rho, &mut acc);
         fx.run(Pipe::SeedForces, n);
-        assert_close(
-            &format!("seed_forces_{cap}"),
-            &xyz(&fx.gpu.read::<Vec4>("accel", n).expect("GPU buffer I/O")),
-            &xyz(&acc),
-            STAGE_REL_TOL,
-        );
+        fx.assert_vec4(&format!("seed_forces_{cap}"), "accel", &acc);
     }
+}
+
+/// Integrates the sorted state with accelerations `acc(i)` on both sides: the CPU once per entry
+/// of `flags`, the GPU once per entry of `pipes`; compares positions and velocities
+/// (`{tag}_pos`, `{tag}_vel`) and the escape/clamp flags, and returns the CPU's flags.
+fn integrate_case(
+    mut fx: Fx,
+    tag: &str,
+    acc: impl Fn(usize) -> Vec4,
+    flags: &[u32],
+    pipes: &[Pipe],
+) -> Vec<u32> {
+    fx.sorted();
+    let n = fx.n;
+    let p = fx.cpu.particles().clone();
+    let acc: Vec<Vec4> = (0..n).map(acc).collect();
+    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
+    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
+    let (mut vel, mut pos, mut out) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
+    for &f in flags {
+        let mut u = fx.u;
+        u.flags = f;
+        let obstacles = &fx.statics.obstacles;
+        cpu::integrate::integrate(&u, obstacles, &acc, &mut vel, &mut pos, &mut out);
+    }
+    for &pipe in pipes {
+        fx.run(pipe, n);
+    }
+    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
+    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
+    let pos_tag = format!("{tag}_pos");
+    assert_close(&pos_tag, &xyz(&gp), &xyz(&pos[..n]), STAGE_REL_TOL);
+    let vel_tag = format!("{tag}_vel");
+    assert_close(&vel_tag, &xyz(&gv), &xyz(&vel[..n]), STAGE_REL_TOL);
+    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
+    assert_eq!(gf, out[..n].to_vec(), "escape/clamp flags");
+    out
 }
 
 #[test]
 fn integrate_matches_cpu() {
-    let Some(mut fx) = fixture(Method::Wcsph, |u| {
+    let Some(fx) = fixture(Method::Wcsph, |u| {
         u.flags = FLAG_ACCEL;
         u.max_speed = 0.3;
         u.dt = 0.01; // large, so the escape guard and the clamp fire
     }) else {
         return;
     };
-    fx.sorted();
-    let n = fx.n;
-    let p = fx.cpu.particles().clone();
-    let acc: Vec<Vec4> = (0..n)
-        .map(|i| Vec4::new((i % 7) as f32 - 3.0, 0.5, -2.0, 0.0))
-        .collect();
-    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
-    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
-    let (mut vel, mut pos, mut flags) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
-    let mut ku = fx.u;
-    ku.flags = FLAG_KICK | FLAG_ACCEL;
-    cpu::integrate::integrate(
-        &ku,
-        &fx.statics.obstacles,
-        &acc,
-        &mut vel,
-        &mut pos,
-        &mut flags,
+    let flags = integrate_case(
+        fx,
+        "integrate",
+        |i| Vec4::new((i % 7) as f32 - 3.0, 0.5, -2.0, 0.0),
+        &[FLAG_KICK | FLAG_ACCEL, FLAG_DRIFT],
+        &[Pipe::IntegrateKick, Pipe::IntegrateDrift],
     );
-    let mut du = fx.u;
-    du.flags = FLAG_DRIFT;
-    cpu::integrate::integrate(
-        &du,
-        &fx.statics.obstacles,
-        &acc,
-        &mut vel,
-        &mut pos,
-        &mut flags,
-    );
-    fx.run(Pipe::IntegrateKick, n);
-    fx.run(Pipe::IntegrateDrift, n);
-    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
-    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
-    assert_close("integrate_pos", &xyz(&gp), &xyz(&pos[..n]), STAGE_REL_TOL);
-    assert_close("integrate_vel", &xyz(&gv), &xyz(&vel[..n]), STAGE_REL_TOL);
-    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
-    assert_eq!(gf, flags[..n].to_vec(), "escape/clamp flags");
     assert!(
         flags.iter().any(|&f| f != 0),
         "the guard should fire in this test"
@@ -668,48 +602,19 @@ fn integrate_matches_cpu() {
 /// `integrate.seed`: the seed's kick (with its forces) and drift in one pass.
 #[test]
 fn integrate_seed_matches_cpu() {
-    let Some(mut fx) = fixture(Method::Seed, |u| {
+    let Some(fx) = fixture(Method::Seed, |u| {
         u.max_speed = 0.3;
         u.dt = 0.01; // large, so the escape guard and the clamp fire
     }) else {
         return;
     };
-    fx.sorted();
-    let n = fx.n;
-    let p = fx.cpu.particles().clone();
-    let acc: Vec<Vec4> = (0..n)
-        .map(|i| Vec4::new(0.5, (i % 5) as f32 - 2.0, 1.5, 0.0))
-        .collect();
-    fx.gpu.write("accel", &acc).expect("GPU buffer I/O");
-    fx.write_s(|_| [1000.0, 0.0, 0.0, 0.0]);
-    let (mut vel, mut pos, mut flags) = (p.vel.clone(), p.pos.clone(), vec![0u32; n]);
-    let mut su = fx.u;
-    su.flags = Phase::KickDrift.flags();
-    cpu::integrate::integrate(
-        &su,
-        &fx.statics.obstacles,
-        &acc,
-        &mut vel,
-        &mut pos,
-        &mut flags,
+    integrate_case(
+        fx,
+        "integrate_seed",
+        |i| Vec4::new(0.5, (i % 5) as f32 - 2.0, 1.5, 0.0),
+        &[Phase::KickDrift.flags()],
+        &[Pipe::IntegrateSeed],
     );
-    fx.run(Pipe::IntegrateSeed, n);
-    let gp: Vec<Vec4> = fx.gpu.read("pos", n).expect("GPU buffer I/O");
-    let gv: Vec<Vec4> = fx.gpu.read("vel", n).expect("GPU buffer I/O");
-    assert_close(
-        "integrate_seed_pos",
-        &xyz(&gp),
-        &xyz(&pos[..n]),
-        STAGE_REL_TOL,
-    );
-    assert_close(
-        "integrate_seed_vel",
-        &xyz(&gv),
-        &xyz(&vel[..n]),
-        STAGE_REL_TOL,
-    );
-    let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
-    assert_eq!(gf, flags[..n].to_vec(), "escape/clamp flags");
 }
 
 /// `Excess` (GPU: `reduce.excess` + `control.finish`): the mean compression and WCSPH's
@@ -735,15 +640,8 @@ fn excess_matches_cpu() {
         }
         .recipe();
         let u = fx.u;
-        let (solve, statics) = (fx.solve, fx.statics.clone());
-        let input = StepInput {
-            u: &u,
-            recipe: &recipe,
-            solve: &solve,
-            statics: &statics,
-            sinks: &[],
-            candidates: &[],
-        };
+        let statics = fx.statics.clone();
+        let input = plain_input(&u, &recipe, &statics);
         let mut rep = BackendReport::default();
         fx.cpu.run(&u, Pass::Excess, &input, &mut rep);
         fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
