@@ -155,6 +155,25 @@ pub struct StepInput<'a> {
     pub candidates: &'a [(Vec3, Vec3)],
 }
 
+impl<'a> StepInput<'a> {
+    /// A step with no sinks and no nozzle candidates (benchmarks, tests).
+    pub fn plain(
+        u: &'a SimUniforms,
+        recipe: &'a Recipe,
+        solve: &'a SolveSettings,
+        statics: &'a Statics,
+    ) -> Self {
+        StepInput {
+            u,
+            recipe,
+            solve,
+            statics,
+            sinks: &[],
+            candidates: &[],
+        }
+    }
+}
+
 /// Why [`Backend::remake`] could not make a backend, with the particles it was given back, so
 /// the caller can hand them to another backend without having kept a copy.
 #[derive(Debug)]

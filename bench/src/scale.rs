@@ -228,14 +228,7 @@ pub fn run_size(
                 _ => return Err("no backend".into()),
             };
             b.save();
-            let r = b.step(&StepInput {
-                u: &u,
-                recipe: &recipe,
-                solve: &solve,
-                statics: &statics,
-                sinks: &[],
-                candidates: &[],
-            });
+            let r = b.step(&StepInput::plain(&u, &recipe, &solve, &statics));
             if let Some(e) = b.take_error() {
                 return Err(e);
             }
@@ -296,14 +289,7 @@ pub fn run_size(
             let mut u = sim.uniforms(dt as f32);
             u.step = (warm + steps + k) as u32;
             g.save();
-            let r = g.step(&StepInput {
-                u: &u,
-                recipe: &recipe,
-                solve: &solve,
-                statics: &statics,
-                sinks: &[],
-                candidates: &[],
-            });
+            let r = g.step(&StepInput::plain(&u, &recipe, &solve, &statics));
             it2 += f64::from(r.div_iters + r.dens_iters);
         }
         let _ = it2;

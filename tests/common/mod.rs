@@ -29,14 +29,7 @@ pub fn plain_input<'a>(
     recipe: &'a Recipe,
     statics: &'a Statics,
 ) -> StepInput<'a> {
-    StepInput {
-        u,
-        recipe,
-        solve: &SOLVE,
-        statics,
-        sinks: &[],
-        candidates: &[],
-    }
+    StepInput::plain(u, recipe, &SOLVE, statics)
 }
 
 /// The stages that only an enabled feature (viscosity, surface tension, emitters, sinks) adds.
