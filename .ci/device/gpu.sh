@@ -4,6 +4,7 @@
 #
 #   bash .ci/device/gpu.sh stress skip     # 200 stress cases (8 shards at once), both skip tables
 #   bash .ci/device/gpu.sh pareto node     # GPU pareto rows at a/dp 10, 20; a 15 s node run
+#   bash .ci/device/gpu.sh ab              # `scale` at 1M, this commit against .bench/sph_bench_base
 #
 # Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
 # seconds), and each writes its files as it finishes, so a run cut short keeps what it did.
@@ -54,7 +55,20 @@ for part in "$@"; do
             ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST timeout 40 .bench/sph_fluid_node --run-secs 15' \
             > "$OUT/node_auto.log" 2>&1
         stamp "node rc=$?"; tail -n 5 "$OUT/node_auto.log" | tee -a "$L" ;;
-    *) stamp "unknown part $part (want stress, skip, pareto, node)" ;;
+    ab)
+        # the same scale rows from two binaries, alternated (a change that must not cost time)
+        for r in 1 2 3; do
+            for which in base new; do
+                bin=$B; [ "$which" = base ] && bin=.bench/sph_bench_base
+                for solver in wcsph dfsph; do
+                    timeout "${AB_T:-60}" $bin scale --backend gpu --sizes 1000000 \
+                        --solver "$solver" --steps 30 --json \
+                        >> "$OUT/ab_$which.jsonl" 2>> "$OUT/ab.err"
+                done
+            done
+            stamp "ab round $r"
+        done ;;
+    *) stamp "unknown part $part (want stress, skip, pareto, node, ab)" ;;
     esac
 done
 stamp end

@@ -4,6 +4,9 @@
 # stripped glibc release binaries (sph_bench with salva3d, sph_fluid_node) into .bench/. Both
 # folders are ignored by git and travel with `run`'s `carry: [".gl", ".bench"]`; the device side
 # is .ci/device/gpu.sh.
+#
+#   bash .ci/device/prepare.sh                                   # the current commit's binaries
+#   BASE_BENCH=../base/target/release/sph_bench bash .ci/device/prepare.sh   # and a baseline
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 mkdir -p .git/info
@@ -21,5 +24,9 @@ cargo build --release -p sph_fluid --bin sph_fluid_node
 mkdir -p .bench
 cp target/release/sph_bench target/release/sph_fluid_node .bench/
 strip .bench/sph_bench .bench/sph_fluid_node
+# BASE_BENCH=<an older sph_bench>: carried as .bench/sph_bench_base for gpu.sh's `ab` part
+if [ -n "${BASE_BENCH:-}" ]; then
+    cp "$BASE_BENCH" .bench/sph_bench_base && strip .bench/sph_bench_base
+fi
 git rev-parse --short HEAD > .bench/commit.txt
 du -sh .gl .bench
