@@ -6,19 +6,20 @@
 //!
 //! # Adding a stage
 //!
-//! A new stage `foo` touches exactly these places:
-//! 1. `shaders/foo.wgsl`: the compute shader (its binding header is generated from its rows of
-//!    the stage table);
-//! 2. `src/cpu/foo.rs`: its CPU twin, one `pub fn foo(...)`;
+//! A new stage `foo` touches exactly these places (the README works one through):
+//! 1. `shaders/foo.wgsl`: the shader body (`build.rs` embeds the file; its binding header is
+//!    generated from its rows of the pipe table);
+//! 2. `src/cpu/foo.rs`: its CPU twin, one `pub fn foo(...)`, and `pub mod foo;` in `cpu`;
 //! 3. here: a `Foo => "foo"` line in the stage list, a [`Pass`] variant with its stages, and
-//!    one line in [`Features::recipe`]
-//!    that puts it where it runs;
-//! 4. `src/gpu/stages.rs`: one row of the pipe table (pipeline, entry point, bindings), and the
-//!    pass → pipes line of `gpu::record`;
-//! 5. `tests/gpu_stages.rs`: a parity case, named in `parity_case` (a pass without one fails
-//!    `every_pass_has_a_parity_case`).
+//!    one line in [`Features::recipe`] (or an iteration body) that puts it where it runs;
+//! 4. `src/gpu/stages.rs`: one row of the pipe table (pipeline, entry point, bindings), and a
+//!    `RESOURCES` line for a new buffer;
+//! 5. one match arm each in `cpu::CpuSolver::run` and `gpu::record`;
+//! 6. `tests/gpu_stages.rs`: a parity test and its line in `parity_case` (a pass without one
+//!    fails `every_pass_has_a_parity_case`).
 //!
-//! The compiler walks you through 3–5: the interpreters match every [`Pass`] without a wildcard.
+//! The compiler walks you through 5 and 6: both interpreters and `parity_case` match every
+//! [`Pass`] without a wildcard.
 
 use crate::params::Method;
 use serde::Serialize;
