@@ -124,6 +124,21 @@ pub struct CaseResult {
     pub failures: Vec<String>,
 }
 
+impl CaseResult {
+    /// The result of case `seed` before its first step.
+    fn new(seed: u64) -> Self {
+        CaseResult {
+            seed,
+            steps: 0,
+            worst: Worst::new(),
+            escapes: 0,
+            rollbacks: 0,
+            emitted: 0,
+            failures: Vec::new(),
+        }
+    }
+}
+
 /// Summary of a run.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -479,15 +494,7 @@ fn resolve(sim: &Simulation, changes: &[(String, ParamValue)]) -> Vec<(String, P
 
 /// Runs one case on the simulation `make` builds (the CPU backend: [`Simulation::new`]).
 pub fn run_case(case: &StressCase, make: &dyn Fn(Scene) -> Simulation) -> CaseResult {
-    let mut res = CaseResult {
-        seed: case.seed,
-        steps: 0,
-        worst: Worst::new(),
-        escapes: 0,
-        rollbacks: 0,
-        emitted: 0,
-        failures: Vec::new(),
-    };
+    let mut res = CaseResult::new(case.seed);
     let scene = match Scene::from_file(case.scene.clone()) {
         Ok(s) => s,
         Err(e) => {
@@ -632,15 +639,9 @@ pub fn run_case_caught(case: &StressCase, make: &dyn Fn(Scene) -> Simulation) ->
                 .cloned()
                 .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_else(|| "unknown payload".into());
-            CaseResult {
-                seed: case.seed,
-                steps: 0,
-                worst: Worst::new(),
-                escapes: 0,
-                rollbacks: 0,
-                emitted: 0,
-                failures: vec![format!("panic: {msg}")],
-            }
+            let mut res = CaseResult::new(case.seed);
+            res.failures.push(format!("panic: {msg}"));
+            res
         }
     }
 }
