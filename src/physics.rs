@@ -72,3 +72,25 @@ pub fn alpha_eps(m: f32, h: f32) -> f32 {
     let scale = m * 8.0 / (std::f32::consts::PI * h * h * h * h);
     ALPHA_EPS * scale * scale
 }
+
+/// The iteration-count time-step rule (after SPlisHSPlasH's `cflMethod 2`, with a cap term):
+/// after a DFSPH step, the larger of its two solves' iteration counts `k` scales the next time
+/// step by this factor, and the factors multiply up to at most 1 (never beyond the CFL rule).
+/// `k` at the cap `max`: ×0.5 (the solve did not converge); `k > max/2`: ×0.8; `k ≤ max/5`:
+/// ×1.1; in between: unchanged.
+#[inline]
+pub fn dt_iteration_factor(k: u32, max: u32) -> f64 {
+    if k >= max {
+        0.5
+    } else if 2 * k > max {
+        0.8
+    } else if 5 * k <= max {
+        1.1
+    } else {
+        1.0
+    }
+}
+
+/// The smallest iteration-rule factor: the rule never cuts dt below this share of the CFL step
+/// (the rollback's halving and `dt_min` still apply below it).
+pub const DT_ITERATION_FACTOR_MIN: f64 = 1.0 / 64.0;

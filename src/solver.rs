@@ -51,6 +51,9 @@ pub struct StepStats {
     pub emit_blocked: u32,
     /// Rollbacks after a NaN/Inf in this step.
     pub rollbacks: u32,
+    /// DFSPH solves of this step that stopped at `dfsph_max_iterations` without converging
+    /// (0–2; healthy: 0). The next time step shrinks when it is not 0.
+    pub cap_hits: u32,
     /// Largest speed at the end of the step (m/s).
     pub v_max: f64,
     /// Wall time of the step (ms).
@@ -89,6 +92,9 @@ pub struct Simulation {
     t: f64,
     steps: u64,
     dt_factor: f64,
+    /// The iteration-count rule's factor on the CFL step (≤ 1, see
+    /// [`physics::dt_iteration_factor`](crate::physics::dt_iteration_factor)).
+    iter_factor: f64,
     good_steps: u64,
     last_v_max: f32,
     last_a_max: f32,
@@ -196,6 +202,7 @@ impl Simulation {
             t: 0.0,
             steps: 0,
             dt_factor: 1.0,
+            iter_factor: 1.0,
             good_steps: 0,
             last_v_max: 0.0,
             last_a_max: 0.0,
@@ -479,8 +486,14 @@ impl Simulation {
         (100.0 * self.v_max_estimate()).max(10.0)
     }
 
-    /// The time step the adaptive rule picks now (before the rollback factor).
+    /// The time step the adaptive rule picks now (before the rollback factor): the CFL and
+    /// stability limits, scaled by the DFSPH iteration-count rule.
     pub fn adaptive_dt(&self) -> f64 {
+        (self.cfl_dt() * self.iter_factor).max(self.params.dt_min)
+    }
+
+    /// The CFL and stability limits on dt (before the iteration-count rule).
+    fn cfl_dt(&self) -> f64 {
         let p = &self.params;
         let dp = p.particle_spacing;
         let h = 2.0 * dp;
@@ -550,6 +563,7 @@ impl Simulation {
                 self.last_v_max = rep.v_max;
                 self.last_a_max = rep.a_max;
                 self.last_iters = (rep.div_iters, rep.dens_iters);
+                let cap_hits = self.adapt_to_iterations(&rep);
                 let st = StepStats {
                     t: self.t,
                     dt,
@@ -565,6 +579,7 @@ impl Simulation {
                     sunk: rep.sunk,
                     emit_blocked: rep.emit_blocked,
                     rollbacks,
+                    cap_hits,
                     v_max: rep.v_max as f64,
                     wall_ms: start.elapsed().as_secs_f64() * 1e3,
                     backend: self.backend.name(),
@@ -590,6 +605,31 @@ impl Simulation {
         }
     }
 
+    /// The iteration-count rule after a good DFSPH step: updates the factor on the next dt and
+    /// returns how many of the step's solves stopped at the cap.
+    fn adapt_to_iterations(&mut self, rep: &BackendReport) -> u32 {
+        if self.params.method() != Method::Dfsph {
+            return 0;
+        }
+        let p = &self.params;
+        let max = p.dfsph_max_iterations as u32;
+        let unconverged =
+            |iters: u32, err: f64, tol_pct: f64| iters >= max && err * 100.0 > tol_pct;
+        let cap_hits = u32::from(unconverged(
+            rep.div_iters,
+            rep.div_err,
+            p.dfsph_max_divergence_error,
+        )) + u32::from(unconverged(
+            rep.dens_iters,
+            rep.dens_err,
+            p.dfsph_max_density_error,
+        ));
+        let k = rep.div_iters.max(rep.dens_iters);
+        self.iter_factor = (self.iter_factor * crate::physics::dt_iteration_factor(k, max))
+            .clamp(crate::physics::DT_ITERATION_FACTOR_MIN, 1.0);
+        cap_hits
+    }
+
     fn accumulate(&mut self, st: &StepStats) {
         let t = &mut self.totals;
         t.t = st.t;
@@ -602,6 +642,7 @@ impl Simulation {
         t.sunk += st.sunk;
         t.emit_blocked += st.emit_blocked;
         t.rollbacks += st.rollbacks;
+        t.cap_hits += st.cap_hits;
         t.divergence_iterations += st.divergence_iterations;
         t.density_iterations += st.density_iterations;
         t.wall_ms += st.wall_ms;

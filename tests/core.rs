@@ -541,3 +541,52 @@ fn switching_the_solver_while_running_stays_finite() {
     let psi = sim.statics().boundary[0].w;
     assert!(psi > 0.0);
 }
+
+/// The iteration-count rule: a solve that stops at `dfsph_max_iterations` unconverged is
+/// counted, and the next step is shorter than the CFL rule alone would give; solves that
+/// converge in few iterations let dt grow back, never above the CFL rule.
+#[test]
+fn a_solve_at_its_iteration_cap_is_counted_and_shortens_the_next_step() {
+    use sph_fluid::physics::dt_iteration_factor;
+    assert_eq!(dt_iteration_factor(100, 100), 0.5);
+    assert_eq!(dt_iteration_factor(60, 100), 0.8);
+    assert_eq!(dt_iteration_factor(30, 100), 1.0);
+    assert_eq!(dt_iteration_factor(20, 100), 1.1);
+
+    let mut sim = Simulation::new(tiny_dam());
+    sim.set_params(&[
+        ("dfsph_min_iterations".into(), ParamValue::Integer(1)),
+        ("dfsph_max_iterations".into(), ParamValue::Integer(1)),
+        ("dfsph_max_density_error".into(), ParamValue::Double(0.01)),
+    ])
+    .expect("valid parameters");
+    let mut hits = 0;
+    let mut shortened = false;
+    for _ in 0..20 {
+        let before = sim.adaptive_dt();
+        let st = sim.step().expect("step");
+        assert_eq!(st.dt, before, "the step runs at the dt the rule announced");
+        let capped = st.density_iterations >= 1 && st.density_error_pct > 0.01;
+        assert_eq!(
+            st.cap_hits >= 1,
+            capped || st.divergence_error_pct > 0.1,
+            "cap_hits {} with density error {} % after {} iteration(s)",
+            st.cap_hits,
+            st.density_error_pct,
+            st.density_iterations
+        );
+        hits += st.cap_hits;
+        shortened |= st.cap_hits > 0 && sim.adaptive_dt() < st.dt;
+    }
+    assert!(hits > 0, "one iteration does not converge a falling dam");
+    assert_eq!(sim.totals.cap_hits, hits, "the totals count every cap hit");
+    assert!(shortened, "a cap hit shortens the next step");
+    // with the cap lifted, converging solves grow dt back to the CFL rule's
+    sim.set_params(&[("dfsph_max_iterations".into(), ParamValue::Integer(1000))])
+        .expect("valid parameters");
+    let mut dt = Vec::new();
+    for _ in 0..60 {
+        dt.push(sim.step().expect("step").dt);
+    }
+    assert!(dt[59] > dt[0], "dt grows back: {} → {}", dt[0], dt[59]);
+}

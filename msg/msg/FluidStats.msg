@@ -8,6 +8,7 @@ uint64 steps                 # steps since start or reset
 uint32 divergence_iterations # DFSPH divergence-solve iterations in the last step
 uint32 density_iterations    # pressure (density) solve iterations in the last step
 float32 density_error        # average density error of the last step [%]
+uint64 cap_hits              # DFSPH solves stopped at dfsph_max_iterations unconverged, since start or reset (healthy: 0)
 uint32 particle_count        # active particles
 uint32 capacity              # particle capacity (fluid + room for emitters)
 uint32 published_points      # points in the cloud published with this frame (after the cap)

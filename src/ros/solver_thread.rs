@@ -44,6 +44,8 @@ pub struct Snapshot {
     pub emitted: u64,
     /// Particles removed by sinks since start or reset.
     pub sunk: u64,
+    /// DFSPH solves that stopped at the iteration cap unconverged, since start or reset.
+    pub cap_hits: u64,
     /// Particle capacity.
     pub capacity: usize,
     /// Requested simulated seconds per wall second.
@@ -163,6 +165,7 @@ impl Loop {
             last: self.last.clone(),
             emitted: u64::from(self.sim.totals.emitted),
             sunk: u64::from(self.sim.totals.sunk),
+            cap_hits: u64::from(self.sim.totals.cap_hits),
             capacity: self.sim.scene().capacity,
             time_scale,
             realtime_factor: if self.paused {

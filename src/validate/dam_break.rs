@@ -51,6 +51,8 @@ pub struct DamResult {
     pub front: Vec<(f64, f64, f64)>,
     /// Mean DFSPH density iterations per step.
     pub mean_density_iterations: f64,
+    /// DFSPH solves that stopped at `dfsph_max_iterations` without converging (healthy: 0).
+    pub cap_hits: u64,
 }
 
 /// The scene at `resolution` = a/dp.
@@ -136,6 +138,7 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
         nan_count: t.rollbacks as u64,
         front,
         mean_density_iterations: t.density_iterations as f64 / sim.steps().max(1) as f64,
+        cap_hits: u64::from(t.cap_hits),
     };
     Ok((res, sim))
 }

@@ -36,6 +36,8 @@ pub struct HydroResult {
     pub steps: u64,
     /// Mean DFSPH density iterations per step.
     pub mean_density_iterations: f64,
+    /// DFSPH solves that stopped at `dfsph_max_iterations` without converging (healthy: 0).
+    pub cap_hits: u64,
 }
 
 /// The scene of the case at `resolution` = H/dp.
@@ -168,5 +170,6 @@ pub fn measure(sim: &mut Simulation) -> HydroResult {
         particles: n,
         steps,
         mean_density_iterations: t.density_iterations as f64 / steps.max(1) as f64,
+        cap_hits: u64::from(t.cap_hits),
     }
 }

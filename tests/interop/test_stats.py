@@ -50,7 +50,7 @@ def decode(b):
     c = Cdr(b)
     d = {"sec": c.i32(), "nanosec": c.u32(), "frame_id": c.string(), "frame": c.u64(), "sim_time": c.f64(),
          "dt": c.f64(), "steps": c.u64(), "divergence_iterations": c.u32(), "density_iterations": c.u32(),
-         "density_error": c.f32(), "particle_count": c.u32(), "capacity": c.u32(), "published_points": c.u32(),
+         "density_error": c.f32(), "cap_hits": c.u64(), "particle_count": c.u32(), "capacity": c.u32(), "published_points": c.u32(),
          "step_time_ms": c.f32(), "time_scale": c.f32(), "realtime_factor": c.f32(), "keeping_up": c.boolean(),
          "paused": c.boolean(), "emitted": c.u64(), "sunk": c.u64(), "viscosity": c.f64(), "solver": c.string(),
          "backend": c.string()}
