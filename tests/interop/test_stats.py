@@ -68,8 +68,8 @@ check(d["particle_count"] >= 3000 and d["capacity"] >= d["particle_count"] + 500
 check(0 < d["dt"] <= 5e-3 and d["steps"] > 0 and d["density_iterations"] >= 1, "dt, steps, iterations")
 check(d["time_scale"] == 1.0 and d["viscosity"] == 1e-6 and not d["paused"], "time_scale, viscosity, paused")
 m = deserialize_message(raw[-1], FluidStats)
-check((m.frame, m.steps, m.sim_time, m.backend, m.published_points) ==
-      (d["frame"], d["steps"], d["sim_time"], d["backend"], d["published_points"]),
+check((m.frame, m.steps, m.sim_time, m.cap_hits, m.backend, m.published_points) ==
+      (d["frame"], d["steps"], d["sim_time"], d["cap_hits"], d["backend"], d["published_points"]),
       "hand decoding == rclpy deserialize_message")
 frames = [decode(b)["frame"] for b in raw]
 check(all(b == a + 1 for a, b in zip(frames, frames[1:])), f"frame numbers count up by one ({frames[:4]}...)")
@@ -96,7 +96,7 @@ st = diags[-1][1].status[0] if diags and diags[-1][1].status else None
 check(st is not None and st.name == f"{NODE.strip('/')}: solver" and st.hardware_id == "cpu",
       f"diagnostic status name/hardware ({st and st.name!r})")
 keys = {kv.key: kv.value for kv in st.values} if st else {}
-check({"sim_time_s", "steps", "particles", "realtime_factor"} <= set(keys), f"diagnostic values ({sorted(keys)})")
+check({"sim_time_s", "steps", "particles", "realtime_factor", "cap_hits"} <= set(keys), f"diagnostic values ({sorted(keys)})")
 check(st is not None and st.level in (b"\x00", b"\x01", 0, 1), f"level OK or WARN ({st and st.level!r}: {st and st.message})")
 node.destroy_node()
 finish()
