@@ -41,8 +41,19 @@ fn hydrostatic_wcsph_low_resolution() {
 fn dam_break_dfsph_matches_martin_and_moyce() {
     let (r, _) = dam_break::run(&CaseConfig::new(Method::Dfsph, 16)).expect("runs");
     eprintln!(
-        "front error mean {} % max {} %, height {} %",
-        r.front_error_mean_pct, r.front_error_max_pct, r.height_error_mean_pct
+        "front error mean {} % max {} %, with the shift {} % (best shift {}), height {} %",
+        r.front_error_mean_pct,
+        r.front_error_max_pct,
+        r.front_error_mean_shifted_pct,
+        r.best_shift,
+        r.height_error_mean_pct
+    );
+    // SPH runs ahead of the experiment, whose gate took time to lift: the stated shift helps
+    assert!(
+        r.front_error_mean_shifted_pct < r.front_error_mean_pct,
+        "shifted {} % against unshifted {} %",
+        r.front_error_mean_shifted_pct,
+        r.front_error_mean_pct
     );
     assert!(
         r.front_error_mean_pct <= 10.0,

@@ -18,6 +18,12 @@ pub const TAU_MAX: f64 = 5.25;
 /// Fluid neighbours a particle needs to count for the front or the height (lone droplets don't).
 pub const FRONT_MIN_NEIGHBORS: u32 = 5;
 
+/// The gate-opening shift ΔT added to the simulated T = t√(2g/a) before comparing the front
+/// with Martin & Moyce (their gate needed time to lift). This is Lethe's published value, stated
+/// rather than fitted by us; each run also reports the shift that would fit it best
+/// ([`DamResult::best_shift`]).
+pub const FRONT_SHIFT: f64 = 0.175;
+
 /// Martin & Moyce Table 2: (T, Z).
 pub fn front_table() -> Vec<(f64, f64)> {
     parse_table(include_str!("data/martin_moyce_1952_front.csv"))
@@ -35,6 +41,10 @@ pub struct DamResult {
     pub front_error_mean_pct: f64,
     /// Max relative front error (%).
     pub front_error_max_pct: f64,
+    /// Mean relative front error with the simulated T shifted by [`FRONT_SHIFT`] (%).
+    pub front_error_mean_shifted_pct: f64,
+    /// The shift ΔT in [0, 0.5] (steps of 0.005) that minimises this run's mean front error.
+    pub best_shift: f64,
     /// Mean relative residual-height error for τ ≤ 5.25 (%).
     pub height_error_mean_pct: f64,
     /// Particles lost (%): exactly 0 without sinks.
@@ -117,6 +127,25 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
         front.push((t, zs, z));
     }
     let nf = front.len().max(1) as f64;
+    let shifted = |dt: f64| {
+        let sum: f64 = front_table()
+            .iter()
+            .map(|&(t, z)| {
+                // before T = 0 the column stands at Z = 1
+                let zs = if t - dt <= 0.0 {
+                    1.0
+                } else {
+                    interp(&fronts, t - dt).unwrap_or(f64::NAN)
+                };
+                ((zs - z) / z).abs()
+            })
+            .sum();
+        100.0 * sum / nf
+    };
+    let best_shift = (0..=100)
+        .map(|k| 0.005 * k as f64)
+        .min_by(|a, b| shifted(*a).total_cmp(&shifted(*b)))
+        .unwrap_or(0.0);
     let (mut hsum, mut hn) = (0.0, 0);
     for (tau, hexp) in height_table() {
         if tau > TAU_MAX {
@@ -130,6 +159,8 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
     let res = DamResult {
         front_error_mean_pct: 100.0 * esum / nf,
         front_error_max_pct: 100.0 * emax,
+        front_error_mean_shifted_pct: shifted(FRONT_SHIFT),
+        best_shift,
         height_error_mean_pct: 100.0 * hsum / hn.max(1) as f64,
         mass_loss_pct: 100.0 * (n0 as f64 - sim.len() as f64) / n0 as f64,
         escaped: t.escapes as u64,
