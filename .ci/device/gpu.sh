@@ -5,6 +5,7 @@
 #   bash .ci/device/gpu.sh stress skip     # 200 stress cases (8 shards at once), both skip tables
 #   bash .ci/device/gpu.sh pareto node     # GPU pareto rows at a/dp 10, 20; a 15 s node run
 #   bash .ci/device/gpu.sh ab              # `scale` at 1M, this commit against .bench/sph_bench_base
+#   bash .ci/device/gpu.sh hydro           # the resting tank on the GPU at H/dp = 24 and 48, 2 s
 #
 # Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
 # seconds), and each writes its files as it finishes, so a run cut short keeps what it did.
@@ -68,7 +69,14 @@ for part in "$@"; do
             done
             stamp "ab round $r"
         done ;;
-    *) stamp "unknown part $part (want stress, skip, pareto, node, ab)" ;;
+    hydro)
+        # DFSPH's accuracy at resolution (issue 13): one JSON object per run, cap hits included
+        for res in 24 48; do
+            timeout "${HYDRO_T:-240}" $B validate hydrostatic --backend gpu --resolution $res \
+                --json > "$OUT/hydro_gpu_$res.json" 2> "$OUT/hydro_gpu_$res.err"
+            stamp "hydro $res rc=$?"; cat "$OUT/hydro_gpu_$res.json" | tee -a "$L"; echo | tee -a "$L"
+        done ;;
+    *) stamp "unknown part $part (want stress, skip, pareto, node, ab, hydro)" ;;
     esac
 done
 stamp end
