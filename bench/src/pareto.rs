@@ -16,7 +16,7 @@ use sph_fluid::choice::BackendChoice;
 use sph_fluid::params::{Method, ParamValue};
 use sph_fluid::scene::Scene;
 use sph_fluid::solver::Simulation;
-use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic, interp};
+use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use std::fmt::Write as _;
 
 /// One method with its settings.
@@ -271,16 +271,6 @@ pub fn dam_t_end() -> f64 {
     t_last / (2.0 * 9.81 / dam_break::A).sqrt() + 2e-3
 }
 
-/// Mean relative front error (%) of a front history (T, Z) against Martin & Moyce.
-pub fn front_error(fronts: &[(f64, f64)]) -> f64 {
-    let table = dam_break::front_table();
-    let s: f64 = table
-        .iter()
-        .map(|&(t, z)| (interp(fronts, t).unwrap_or(f64::NAN) - z).abs() / z)
-        .sum();
-    100.0 * s / table.len().max(1) as f64
-}
-
 fn our_config(job: &Job) -> CaseConfig {
     let mut cfg = CaseConfig::new(Method::Dfsph, job.resolution);
     match job.method {
@@ -327,7 +317,7 @@ pub fn run_job(job: &Job, hydro_t: f64, backend: BackendChoice) -> Result<Row, B
                 let (xf, _) = dam_break::front_and_height(s);
                 fronts.push((st.t * k, xf / dam_break::A));
             })?;
-            row.front_error_mean_pct = Some(front_error(&fronts));
+            row.front_error_mean_pct = Some(dam_break::front_error_pct(&fronts, 0.0));
             fill_times(&mut row, &sim);
         }
         Case::Hydrostatic => {
@@ -381,7 +371,7 @@ fn run_salva(
                     .fold(0.0, f64::max);
                 fronts.push((s.t * k, xf / dam_break::A));
             }
-            row.front_error_mean_pct = Some(front_error(&fronts));
+            row.front_error_mean_pct = Some(dam_break::front_error_pct(&fronts, 0.0));
         }
         Case::Hydrostatic => {
             while s.t < hydro_t - 1e-12 {

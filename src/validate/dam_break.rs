@@ -105,6 +105,24 @@ pub fn front_and_height(sim: &mut Simulation) -> (f64, f64) {
     (xf, hz)
 }
 
+/// The mean relative front error (%) of a front history (T, Z) against Martin & Moyce, with
+/// the simulated T shifted by `shift` (0: unshifted; before T = 0 the column stands at Z = 1).
+pub fn front_error_pct(fronts: &[(f64, f64)], shift: f64) -> f64 {
+    let table = front_table();
+    let sum: f64 = table
+        .iter()
+        .map(|&(t, z)| {
+            let zs = if t - shift <= 0.0 {
+                1.0
+            } else {
+                interp(fronts, t - shift).unwrap_or(f64::NAN)
+            };
+            ((zs - z) / z).abs()
+        })
+        .sum();
+    100.0 * sum / table.len().max(1) as f64
+}
+
 /// Runs the case.
 pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::SolverError> {
     let mut sim = cfg.simulation(scene(cfg))?;
@@ -118,34 +136,17 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
         heights.push((st.t * (g / A).sqrt(), hz / (2.0 * A)));
     })?;
     let mut front = Vec::new();
-    let (mut esum, mut emax) = (0.0f64, 0.0f64);
+    let mut emax = 0.0f64;
     for (t, z) in front_table() {
         let zs = interp(&fronts, t).unwrap_or(f64::NAN);
-        let e = ((zs - z) / z).abs();
-        esum += e;
-        emax = emax.max(e);
+        emax = emax.max(((zs - z) / z).abs());
         front.push((t, zs, z));
     }
-    let nf = front.len().max(1) as f64;
-    let shifted = |dt: f64| {
-        let sum: f64 = front_table()
-            .iter()
-            .map(|&(t, z)| {
-                // before T = 0 the column stands at Z = 1
-                let zs = if t - dt <= 0.0 {
-                    1.0
-                } else {
-                    interp(&fronts, t - dt).unwrap_or(f64::NAN)
-                };
-                ((zs - z) / z).abs()
-            })
-            .sum();
-        100.0 * sum / nf
-    };
     let best_shift = (0..=100)
         .map(|k| 0.005 * k as f64)
-        .min_by(|a, b| shifted(*a).total_cmp(&shifted(*b)))
-        .unwrap_or(0.0);
+        .map(|dt| (dt, front_error_pct(&fronts, dt)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0.0, |(dt, _)| dt);
     let (mut hsum, mut hn) = (0.0, 0);
     for (tau, hexp) in height_table() {
         if tau > TAU_MAX {
@@ -157,9 +158,9 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
     }
     let t = &sim.totals;
     let res = DamResult {
-        front_error_mean_pct: 100.0 * esum / nf,
+        front_error_mean_pct: front_error_pct(&fronts, 0.0),
         front_error_max_pct: 100.0 * emax,
-        front_error_mean_shifted_pct: shifted(FRONT_SHIFT),
+        front_error_mean_shifted_pct: front_error_pct(&fronts, FRONT_SHIFT),
         best_shift,
         height_error_mean_pct: 100.0 * hsum / hn.max(1) as f64,
         mass_loss_pct: 100.0 * (n0 as f64 - sim.len() as f64) / n0 as f64,
