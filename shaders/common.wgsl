@@ -73,7 +73,7 @@ struct GpuParams {
     eta2: f32,           // viscosity regulariser VISC_ETA2 h^2
     c_visc: f32,         // 2 (d + 2) nu
     inv_rho0: f32,       // 1 / rho0
-    _pad: u32,
+    dens_warm: f32,      // density warm-start weight (cpu::DENSITY_WARM_START)
 }
 
 // One level of the multi-level scan. Rust twin: gpu::layout::ScanParams.

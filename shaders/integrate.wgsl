@@ -1,10 +1,11 @@
 // integrate.wgsl (stage `integrate`): semi-implicit Euler in two halves selected by u.flags.
 // KICK: v += dt (g + a) (a only with FLAG_ACCEL); for DFSPH the kick is fused with the density
-// solve's warm start (pr = kappa / rho, own index, as cpu/mod.rs does right after the kick).
+// solve's warm start (kappa *= dens_warm, pr = kappa / rho, own index, as cpu/mod.rs does right
+// after the kick).
 // DRIFT: the optional speed clamp, x += dt v, then the escape guard: outside the domain box or
 // inside an obstacle, project back onto the surface and remove the outward velocity; each
 // correction is counted (ctrl.escapes, ctrl.clamps: integer atomics, exact).
-// Reads: u, obstacles, accel, warm.x. Writes: vel, pos (xyz; w kept), flags, s.z, ctrl.
+// Reads: u, obstacles, accel. Writes: warm.x (kick), vel, pos (xyz; w kept), flags, s.z, ctrl.
 // CPU twin: cpu::integrate.
 
 const ESCAPED: u32 = 1u;
@@ -153,8 +154,11 @@ particle!(main) {
         }
         v += a * dt;
         if (u.method == 0u && (u.flags & FLAG_DRIFT) == 0u) {
+            var w = warm[i];
+            w.x = w.x * g.dens_warm;
+            warm[i] = w;
             var si = s[i];
-            si.z = warm[i].x / si.x;
+            si.z = w.x / si.x;
             s[i] = si;
         }
     }

@@ -423,7 +423,7 @@ param_table! {
         "Largest time step the adaptive rule may choose";
     dfsph_max_density_error: f64 = 0.05, unit "%", range ParamRange::Float { min: 0.01, max: 1.0 }, runtime true,
         "DFSPH density solve tolerance: average (rho* - rho0)/rho0, in percent";
-    dfsph_max_divergence_error: f64 = 0.1, unit "%", range ParamRange::Float { min: 0.01, max: 10.0 }, runtime true,
+    dfsph_max_divergence_error: f64 = 0.01, unit "%", range ParamRange::Float { min: 0.001, max: 10.0 }, runtime true,
         "DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent";
     dfsph_min_iterations: i64 = 2, unit "1", range ParamRange::Int { min: 1, max: 100 }, runtime true,
         "DFSPH minimum Jacobi iterations per solve";

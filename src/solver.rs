@@ -11,7 +11,7 @@ use crate::emit::{Emitter, EmitterDef, SinkDef};
 use crate::grid::Grid;
 use crate::params::{FluidParams, Method, ParamError};
 use crate::particles::Particles;
-use crate::physics::TAIT_GAMMA;
+use crate::physics::{DENSITY_WARM_START, TAIT_GAMMA};
 use crate::recipe::{Features, Recipe, Solve, Stage};
 use crate::scene::Scene;
 use crate::uniforms::SimUniforms;
@@ -812,7 +812,9 @@ fn columns(pos: &[Vec3], g: Vec3, dp: f32) -> (Vec<Vec<usize>>, Vec<f64>) {
 
 /// Starts the DFSPH pressure warm start from the hydrostatic pressure of each fluid column,
 /// κ = p/ρ = |g|·depth, so resting water is supported from the first step instead of falling
-/// until Jacobi iterations have carried the pressure down the column.
+/// until Jacobi iterations have carried the pressure down the column. It is stored over
+/// [`DENSITY_WARM_START`], the weight every warm start applies, so the first solve starts from
+/// exactly the hydrostatic κ.
 pub fn hydrostatic_kappa(p: &mut Particles, params: &FluidParams) {
     let g = params.gravity_vec();
     if g.length() <= 0.0 || p.n == 0 {
@@ -824,7 +826,7 @@ pub fn hydrostatic_kappa(p: &mut Particles, params: &FluidParams) {
     for idx in &cols {
         let top = idx.iter().map(|&i| depths[i]).fold(f64::MAX, f64::min) - 0.5 * dp as f64;
         for &i in idx {
-            p.kappa[i] = (g.length() as f64 * (depths[i] - top)) as f32;
+            p.kappa[i] = (g.length() as f64 * (depths[i] - top)) as f32 / DENSITY_WARM_START;
         }
     }
 }

@@ -109,7 +109,7 @@ fn gpu_params_layout_matches_wgsl() {
             eta2,
             c_visc,
             inv_rho0,
-            _pad
+            dens_warm
         ]
     );
     check("GpuParams", std::mem::size_of::<GpuParams>(), rust);

@@ -599,6 +599,38 @@ fn integrate_matches_cpu() {
     );
 }
 
+/// The DFSPH kick with the density solve's warm start fused in: κ weighted by
+/// `DENSITY_WARM_START` and pr = κ/ρ, against the CPU's kick and `WarmStart(Density)`.
+#[test]
+fn integrate_kick_warm_start_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+    let p = fx.cpu.particles().clone();
+    assert!(
+        p.kappa[..n].iter().any(|&k| k > 0.0),
+        "the fixture should carry a pressure to warm-start from"
+    );
+    fx.run(Pipe::IntegrateKick, n);
+    let kap: Vec<f32> = (0..n)
+        .map(|i| p.kappa[i] * physics::DENSITY_WARM_START)
+        .collect();
+    let pr: Vec<f32> = (0..n).map(|i| kap[i] / rho[i]).collect();
+    let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
+    let gk: Vec<f32> = w.iter().map(|x| x[0]).collect();
+    assert_close("integrate_kick_warm", &gk, &kap, STAGE_REL_TOL);
+    assert_close(
+        "integrate_kick_pr",
+        &col(&fx.read_s(), 2),
+        &pr,
+        STAGE_REL_TOL,
+    );
+}
+
 /// `integrate.seed`: the seed's kick (with its forces) and drift in one pass.
 #[test]
 fn integrate_seed_matches_cpu() {
@@ -720,9 +752,10 @@ fn parity_case(pass: &Pass) -> &'static str {
         }
         Pass::Predict(Solve::Divergence) => "gpu_stages::divergence_matches_cpu",
         Pass::Predict(Solve::Density) | Pass::Tait => "gpu_stages::pressure_matches_cpu",
-        // the density warm start (fused into the kick) and the convergence control: the DFSPH
-        // runs of both backends agree over 1000 steps
-        Pass::WarmStart(Solve::Density) | Pass::Converged(_) | Pass::Iterate { .. } => {
+        // the density warm start is fused into the kick
+        Pass::WarmStart(Solve::Density) => "gpu_stages::integrate_kick_warm_start_matches_cpu",
+        // the convergence control: the DFSPH runs of both backends agree over 1000 steps
+        Pass::Converged(_) | Pass::Iterate { .. } => {
             "gpu_end_to_end::statistics_after_1000_steps_match_cpu"
         }
         Pass::Viscosity | Pass::SurfaceNormal | Pass::SurfaceTension { .. } => {

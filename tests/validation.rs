@@ -72,3 +72,68 @@ fn seed_method_runs_the_dam_break_with_its_neighbour_cap() {
     assert!(r.front_error_mean_pct.is_finite());
     assert_eq!(r.nan_count, 0);
 }
+
+/// The resting column's pressure from step to step, and the density iterations against the
+/// resolution (issue 13): the bottom layer's mean pressure stays within 5 % of ρ0 g (H − z̄) at every
+/// step from 0.1 s to 0.3 s, no solve stops at its cap there, and the mean density iterations at
+/// H/dp = 24 are at most 2.2 times those at 12 (linear growth, 10 % slack). Before the density
+/// warm start was weighted and the divergence tolerance tightened, the bottom pressure swung from
+/// 1253 to 2219 Pa (exact 1880 Pa) at 12 and from 0 to 8200 Pa within 0.07 s at 24.
+#[test]
+fn a_resting_column_holds_its_pressure_at_every_step_and_resolution() {
+    let mut iterations = Vec::new();
+    for res in [12usize, 24] {
+        let cfg = CaseConfig::new(Method::Dfsph, res);
+        let mut sim = cfg.simulation(hydrostatic::scene(&cfg)).expect("builds");
+        let dp = hydrostatic::HEIGHT / res as f64;
+        let (rho0, g) = (1000.0, 9.81);
+        let (mut its, mut steps, mut worst) = (0u64, 0u64, 0.0f64);
+        loop {
+            sim.request_frame();
+            let st = sim.step().expect("steps");
+            its += u64::from(st.density_iterations);
+            steps += 1;
+            if st.t < 0.1 {
+                continue;
+            }
+            assert_eq!(
+                st.cap_hits, 0,
+                "H/dp = {res}: a solve hit its cap at t = {}",
+                st.t
+            );
+            let f = sim.frame();
+            let (mut p, mut z, mut k) = (0.0f64, 0.0f64, 0usize);
+            for i in 0..f.n {
+                if (f.pos[i].z as f64) < dp {
+                    p += f.pressure[i] as f64;
+                    z += f.pos[i].z as f64;
+                    k += 1;
+                }
+            }
+            let (p, z) = (p / k as f64, z / k as f64);
+            let exact = rho0 * g * (hydrostatic::HEIGHT - z);
+            let err = (p - exact).abs() / exact;
+            worst = worst.max(err);
+            assert!(
+                err <= 0.05,
+                "H/dp = {res}, t = {:.3} s: bottom pressure {p:.0} Pa against {exact:.0} Pa",
+                st.t
+            );
+            if st.t >= 0.3 {
+                break;
+            }
+        }
+        let mean = its as f64 / steps as f64;
+        eprintln!(
+            "H/dp = {res}: worst bottom pressure error {:.2} %, {mean:.1} density iterations per step",
+            100.0 * worst
+        );
+        iterations.push(mean);
+    }
+    assert!(
+        iterations[1] <= 2.2 * iterations[0],
+        "density iterations grow faster than the resolution: {:.1} at H/dp = 12, {:.1} at 24",
+        iterations[0],
+        iterations[1]
+    );
+}

@@ -29,8 +29,8 @@
     dt_max: 0.005
     # DFSPH density solve tolerance: average (rho* - rho0)/rho0, in percent [%]; [0.01, 1]; runtime
     dfsph_max_density_error: 0.05
-    # DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent [%]; [0.01, 10]; runtime
-    dfsph_max_divergence_error: 0.1
+    # DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent [%]; [0.001, 10]; runtime
+    dfsph_max_divergence_error: 0.01
     # DFSPH minimum Jacobi iterations per solve; [1, 100]; runtime
     dfsph_min_iterations: 2
     # DFSPH maximum Jacobi iterations per solve; [1, 1000]; runtime

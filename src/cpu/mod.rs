@@ -26,7 +26,7 @@ pub mod wall_pressure;
 
 use crate::backend::{Backend, BackendReport, Frame, Statics, StepInput, Unmade};
 use crate::particles::Particles;
-use crate::physics::DIVERGENCE_WARM_START;
+use crate::physics::{DENSITY_WARM_START, DIVERGENCE_WARM_START};
 use crate::recipe::{Pass, Phase, Solve, Total};
 use crate::uniforms::{SimUniforms, grid_uniforms};
 use common::{Ctx, Set};
@@ -323,7 +323,7 @@ impl CpuSolver {
         }
     }
 
-    /// A solve's warm start in `pr`: the last step's κᵛ, weighted, or κ, over ρ.
+    /// A solve's warm start in `pr`: the last step's κᵛ or κ, each weighted, over ρ.
     fn warm_start(&mut self, solve: Solve) {
         let n = self.p.n;
         let rho = &self.density;
@@ -337,11 +337,14 @@ impl CpuSolver {
                     *pr = *kv / rho[i];
                 }),
             Solve::Density => {
-                let kap = &self.p.kappa;
-                self.pr[..n]
+                self.p.kappa[..n]
                     .par_iter_mut()
+                    .zip(self.pr[..n].par_iter_mut())
                     .enumerate()
-                    .for_each(|(i, pr)| *pr = kap[i] / rho[i]);
+                    .for_each(|(i, (k, pr))| {
+                        *k *= DENSITY_WARM_START;
+                        *pr = *k / rho[i];
+                    });
             }
         }
     }

@@ -7,8 +7,8 @@
 use crate::backend::SolveSettings;
 use crate::kernel::{Cohesion, CubicSpline, SeedKernels};
 use crate::physics::{
-    DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, alpha_eps,
-    c_visc, visc_eta2,
+    DENSITY_WARM_START, DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA,
+    MIN_DIVERGENCE_NEIGHBORS, alpha_eps, c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
 use crate::uniforms::SimUniforms;
@@ -64,8 +64,8 @@ pub struct GpuParams {
     pub c_visc: f32,
     /// 1/ρ0.
     pub inv_rho0: f32,
-    /// Padding.
-    pub _pad: u32,
+    /// Density warm-start weight.
+    pub dens_warm: f32,
 }
 
 impl GpuParams {
@@ -105,7 +105,7 @@ impl GpuParams {
             eta2: visc_eta2(h),
             c_visc: c_visc(u.viscosity),
             inv_rho0: 1.0 / u.rho0,
-            _pad: 0,
+            dens_warm: DENSITY_WARM_START,
         }
     }
 }
