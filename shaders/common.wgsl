@@ -107,6 +107,8 @@ struct Control {
     nonfinite: u32,      // particles with NaN/Inf position or velocity
     v_max_bits: u32,     // bit pattern of the largest speed (non-negative f32 order = u32 order)
     a_max_bits: u32,     // bit pattern of the largest |a| (WCSPH)
+    meas_err: f32,       // measured mean compression at the start of the step (fraction)
+    meas_max_bits: u32,  // bit pattern of the largest measured compression
 }
 
 // Word indices of Control, for stages that view it as array<atomic<u32>>.
@@ -120,6 +122,7 @@ const CTRL_SUNK: u32 = 12u;
 const CTRL_NONFINITE: u32 = 13u;
 const CTRL_VMAX: u32 = 14u;
 const CTRL_AMAX: u32 = 15u;
+const CTRL_MEASMAX: u32 = 17u;
 
 // Elements one `reduce` workgroup sums (256 threads x 8).
 const REDUCE_ELEMS: u32 = 2048u;

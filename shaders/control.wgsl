@@ -4,7 +4,8 @@
 // add reduce's partials into the mean error, store it, and either count one more iteration or,
 // once `it >= min && err <= tol || it >= max` (the CPU loop's rule), set converged and zero the
 // indirect arguments, so every later iteration already recorded dispatches no workgroup.
-// `finish_err` stores the mean compression of WCSPH / seed. Reads: u, g, partials.
+// `finish_err` stores the measured mean compression (and, for WCSPH / seed, the step's density
+// error; DFSPH's density solve later writes its own). Reads: u, g, partials.
 // Writes: ctrl, args. CPU twin: the solve loops in cpu/mod.rs.
 
 var<workgroup> sums: array<f32, 256>;
@@ -96,5 +97,6 @@ fn finish_err(@builtin(local_invocation_id) lid: vec3<u32>) {
     let t = total(lid.x);
     if (lid.x == 0u) {
         ctrl.dens_err = mean(t);
+        ctrl.meas_err = mean(t);
     }
 }

@@ -35,6 +35,11 @@ pub struct BackendReport {
     pub v_max: f32,
     /// Max |a| of the non-pressure + pressure acceleration (WCSPH dt rule).
     pub a_max: f32,
+    /// Measured compression at the start of the step (the positions the last step produced):
+    /// mean of max(ρ − ρ0, 0)/ρ0 over the particles (fraction).
+    pub meas_err: f64,
+    /// The largest such compression (fraction).
+    pub meas_max: f32,
     /// False when NaN/Inf appeared.
     pub finite: bool,
 }

@@ -210,7 +210,9 @@ pub enum Pass {
     SeedForces,
     /// `integrate`.
     Integrate(Phase),
-    /// The step's mean compression max(ρ − ρ0, 0)/ρ0 (WCSPH, seed) and WCSPH's largest |a|
+    /// The measured compression max(ρ − ρ0, 0)/ρ0 of the step's summation density (the positions
+    /// the last step produced): its mean and maximum, the mean also as the step's density error
+    /// (WCSPH, seed; DFSPH's density solve later reports its own), and WCSPH's largest |a|
     /// (GPU: `reduce` + `control`).
     Excess,
     /// `emit`.
@@ -292,7 +294,7 @@ impl Features {
         let mut r = vec![CellId, CellRange, Sort, Reorder, Density];
         let viscosity = self.viscosity && self.method != Method::Seed;
         if self.method == Method::Dfsph {
-            r.extend([DfsphAlpha, WarmStart(Solve::Divergence), ResetWalls]);
+            r.extend([Excess, DfsphAlpha, WarmStart(Solve::Divergence), ResetWalls]);
             r.extend([WallPressure(Total::KappaV), PressureAccel]);
             r.push(Iterate {
                 solve: Solve::Divergence,

@@ -37,6 +37,14 @@ pub struct StepStats {
     pub density_error_pct: f64,
     /// Final average divergence error (% of ρ0 per dt).
     pub divergence_error_pct: f64,
+    /// Measured density error (%): the mean compression max(ρ − ρ0, 0)/ρ0 of the summation
+    /// density of the positions the last step produced (taken at the start of this step, so it
+    /// lags one step). Unlike `density_error_pct` of DFSPH (the solve's predicted error), this is
+    /// what the fluid did. In `totals`: the sum over the steps (divide by `steps` for the mean).
+    pub measured_density_error_pct: f64,
+    /// The largest compression of the same measurement (%). In `totals`: the largest over the
+    /// steps.
+    pub measured_density_error_max_pct: f64,
     /// Active particles.
     pub particles: usize,
     /// Escape-guard corrections in this step (healthy: 0).
@@ -572,6 +580,8 @@ impl Simulation {
                     density_iterations: rep.dens_iters,
                     density_error_pct: rep.dens_err * 100.0,
                     divergence_error_pct: rep.div_err * 100.0,
+                    measured_density_error_pct: rep.meas_err * 100.0,
+                    measured_density_error_max_pct: f64::from(rep.meas_max) * 100.0,
                     particles: self.backend.len(),
                     escapes: rep.escapes,
                     speed_clamps: rep.clamps,
@@ -643,6 +653,10 @@ impl Simulation {
         t.emit_blocked += st.emit_blocked;
         t.rollbacks += st.rollbacks;
         t.cap_hits += st.cap_hits;
+        t.measured_density_error_pct += st.measured_density_error_pct;
+        t.measured_density_error_max_pct = t
+            .measured_density_error_max_pct
+            .max(st.measured_density_error_max_pct);
         t.divergence_iterations += st.divergence_iterations;
         t.density_iterations += st.density_iterations;
         t.wall_ms += st.wall_ms;

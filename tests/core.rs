@@ -144,7 +144,7 @@ fn results_do_not_depend_on_the_thread_count() {
 
 /// Golden checksum of 30 steps of the tiny dam break (DFSPH defaults). Re-mint only when a change
 /// is meant to alter the physics, and say so in the commit.
-const GOLDEN_30_STEPS: u64 = 0xfd44_65e1_e38e_b3a4;
+const GOLDEN_30_STEPS: u64 = 0x3cf9_42c2_81c3_58f7;
 
 #[test]
 fn golden_checksum_of_the_reference_solver() {
@@ -589,4 +589,45 @@ fn a_solve_at_its_iteration_cap_is_counted_and_shortens_the_next_step() {
         dt.push(sim.step().expect("step").dt);
     }
     assert!(dt[59] > dt[0], "dt grows back: {} → {}", dt[0], dt[59]);
+}
+
+/// The measured density error of a step is the compression max(ρ − ρ0, 0)/ρ0 of the summation
+/// density the step computed (the positions the last step produced): its mean and maximum over
+/// the particles, for every method, and the run's totals add the means and keep the maximum.
+#[test]
+fn the_measured_density_error_is_the_compression_of_the_step_density() {
+    for solver in ["dfsph", "wcsph", "seed"] {
+        let mut sim = Simulation::new(tiny_dam());
+        sim.set_params(&[("solver".into(), ParamValue::String(solver.into()))])
+            .expect("valid parameters");
+        let rho0 = sim.params().rest_density;
+        let (mut sum, mut max) = (0.0f64, 0.0f64);
+        for _ in 0..30 {
+            sim.request_frame();
+            let st = sim.step().expect("step");
+            let f = sim.frame();
+            let c: Vec<f64> = f.density[..f.n]
+                .iter()
+                .map(|&d| (d as f64 - rho0).max(0.0) / rho0 * 100.0)
+                .collect();
+            let mean = c.iter().sum::<f64>() / f.n as f64;
+            let top = c.iter().copied().fold(0.0, f64::max);
+            assert!(
+                (st.measured_density_error_pct - mean).abs() <= 1e-6 + 1e-4 * mean,
+                "{solver}: measured mean {} % against {mean} % from the frame",
+                st.measured_density_error_pct
+            );
+            assert!(
+                (st.measured_density_error_max_pct - top).abs() <= 1e-4 * top.max(1e-6),
+                "{solver}: measured max {} % against {top} % from the frame",
+                st.measured_density_error_max_pct
+            );
+            sum += st.measured_density_error_pct;
+            max = max.max(st.measured_density_error_max_pct);
+        }
+        assert!(max > 0.0, "{solver}: a falling dam compresses somewhere");
+        let t = &sim.totals;
+        assert!((t.measured_density_error_pct - sum).abs() <= 1e-9 * sum.max(1.0));
+        assert_eq!(t.measured_density_error_max_pct, max);
+    }
 }

@@ -135,7 +135,9 @@ fn control_layout_matches_wgsl() {
             sunk,
             nonfinite,
             v_max_bits,
-            a_max_bits
+            a_max_bits,
+            meas_err,
+            meas_max_bits
         ]
     );
     check("Control", std::mem::size_of::<Control>(), rust);

@@ -649,11 +649,11 @@ fn integrate_seed_matches_cpu() {
     );
 }
 
-/// `Excess` (GPU: `reduce.excess` + `control.finish`): the mean compression and WCSPH's
-/// largest |a| against the CPU interpreter's pass, for WCSPH and the seed.
+/// `Excess` (GPU: `reduce.excess` + `control.finish`): the measured compression (mean and
+/// maximum) and WCSPH's largest |a| against the CPU interpreter's pass, for every method.
 #[test]
 fn excess_matches_cpu() {
-    for method in [Method::Wcsph, Method::Seed] {
+    for method in [Method::Wcsph, Method::Seed, Method::Dfsph] {
         let Some(mut fx) = fixture(method, |_| {}) else {
             return;
         };
@@ -694,6 +694,15 @@ fn excess_matches_cpu() {
             &[rep.dens_err as f32],
             STAGE_REL_TOL,
         );
+        assert_close(
+            &format!("excess_measured_{}", method.name()),
+            &[c[0].meas_err],
+            &[rep.meas_err as f32],
+            STAGE_REL_TOL,
+        );
+        let meas_max = f32::from_bits(c[0].meas_max_bits);
+        assert!(rep.meas_max > 0.0);
+        assert_eq!(meas_max, rep.meas_max, "{method:?}: largest compression");
         let a_max = f32::from_bits(c[0].a_max_bits);
         assert_eq!(a_max, rep.a_max, "{method:?}: largest |a|");
     }

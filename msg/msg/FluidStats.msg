@@ -7,7 +7,9 @@ float64 dt                   # time step of the last step [s]
 uint64 steps                 # steps since start or reset
 uint32 divergence_iterations # DFSPH divergence-solve iterations in the last step
 uint32 density_iterations    # pressure (density) solve iterations in the last step
-float32 density_error        # average density error of the last step [%]
+float32 density_error        # average density error of the last step [%]: the DFSPH solve's predicted one, WCSPH/seed's measured compression
+float32 measured_density_error      # measured mean compression max(rho - rho0, 0)/rho0 of the last step's positions [%]
+float32 measured_density_error_max  # the largest compression of the same measurement [%]
 uint64 cap_hits              # DFSPH solves stopped at dfsph_max_iterations unconverged, since start or reset (healthy: 0)
 uint32 particle_count        # active particles
 uint32 capacity              # particle capacity (fluid + room for emitters)

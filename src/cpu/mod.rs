@@ -294,6 +294,8 @@ impl CpuSolver {
                     .enumerate()
                     .for_each(|(i, e)| *e = (d[i] - rho0).max(0.0) / rho0);
                 rep.dens_err = mean(&self.err, n);
+                rep.meas_err = rep.dens_err;
+                rep.meas_max = common::max(&self.err[..n]);
                 if u.method == 1 {
                     rep.a_max = common::max(&self.amag[..n]);
                 }

@@ -111,7 +111,7 @@ impl GpuParams {
 }
 
 /// Twin of WGSL `Control` (storage): solver control and the step's statistics, written by the
-/// GPU and read back once per step (64 bytes).
+/// GPU and read back once per step ([`CONTROL_BYTES`]).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
 pub struct Control {
@@ -147,7 +147,14 @@ pub struct Control {
     pub v_max_bits: u32,
     /// Bits of the largest |a| (WCSPH).
     pub a_max_bits: u32,
+    /// Measured mean compression at the start of the step (fraction).
+    pub meas_err: f32,
+    /// Bits of the largest measured compression.
+    pub meas_max_bits: u32,
 }
+
+/// The size of [`Control`], what one step reads back (72 bytes).
+pub const CONTROL_BYTES: u64 = std::mem::size_of::<Control>() as u64;
 
 /// Twin of WGSL `Obstacle` (storage, 48 bytes).
 #[repr(C)]

@@ -214,7 +214,7 @@ impl GpuSolver {
         for k in 0..4 {
             let buf = ctx.create_buffer(
                 &format!("sph.ctrl.read{k}"),
-                64,
+                layout::CONTROL_BYTES,
                 wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             )?;
             ctrl_slots.push(Readback { buf, rx: None });

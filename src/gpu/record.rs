@@ -3,7 +3,7 @@
 //! converge on the GPU (see the module docs of `gpu`), and the step ends with one readback of
 //! [`Control`].
 
-use super::layout::{Control, f32_down, f32_up};
+use super::layout::{CONTROL_BYTES, Control, f32_down, f32_up};
 use super::stages::Pipe;
 use super::{GpuError, device::dispatch_dims};
 use super::{GpuResult, GpuSolver, MAX_CANDIDATES, MAX_SINKS, SPECULATIVE_ITERS, encoder};
@@ -451,6 +451,8 @@ impl GpuSolver {
             sunk: c.sunk,
             v_max,
             a_max: f32::from_bits(c.a_max_bits),
+            meas_err: f64::from(c.meas_err),
+            meas_max: f32::from_bits(c.meas_max_bits),
             finite: c.nonfinite == 0 && v_max.is_finite(),
         })
     }
@@ -473,13 +475,13 @@ impl GpuSolver {
             0,
             &self.ctrl_slots[k].buf,
             0,
-            Some(64),
+            Some(CONTROL_BYTES),
         );
         let idx = self.submit(enc)?;
         let (tx, rx) = mpsc::channel();
         self.ctrl_slots[k]
             .buf
-            .map_async(wgpu::MapMode::Read, 0..64, move |r| {
+            .map_async(wgpu::MapMode::Read, 0..CONTROL_BYTES, move |r| {
                 // the receiver waits for this unless the solver is dropped first
                 let _ = tx.send(r);
             });
@@ -533,9 +535,9 @@ impl GpuSolver {
         let c = {
             let view = slot
                 .buf
-                .get_mapped_range(0..64)
+                .get_mapped_range(0..CONTROL_BYTES)
                 .map_err(|e| map_err(e.to_string()))?;
-            bytemuck::pod_read_unaligned::<Control>(&view[..64])
+            bytemuck::pod_read_unaligned::<Control>(&view[..CONTROL_BYTES as usize])
         };
         slot.buf.unmap();
         Ok(c)

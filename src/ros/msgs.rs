@@ -149,6 +149,8 @@ pub struct FluidStats {
     pub divergence_iterations: u32,
     pub density_iterations: u32,
     pub density_error: f32,
+    pub measured_density_error: f32,
+    pub measured_density_error_max: f32,
     pub cap_hits: u64,
     pub particle_count: u32,
     pub capacity: u32,

@@ -115,6 +115,8 @@ pub fn stats_msg(s: &Snapshot, header: Header, frame: u64, published: usize) -> 
         divergence_iterations: s.last.divergence_iterations,
         density_iterations: s.last.density_iterations,
         density_error: s.last.density_error_pct as f32,
+        measured_density_error: s.last.measured_density_error_pct as f32,
+        measured_density_error_max: s.last.measured_density_error_max_pct as f32,
         cap_hits: s.cap_hits,
         particle_count: sat32(s.frame.n),
         capacity: sat32(s.capacity),
@@ -178,6 +180,14 @@ pub fn diagnostics(s: &Snapshot, stamp: Time, node: &str) -> DiagnosticArray {
                 kv(
                     "density_error_pct",
                     format!("{:.4}", s.last.density_error_pct),
+                ),
+                kv(
+                    "measured_density_error_pct",
+                    format!("{:.4}", s.last.measured_density_error_pct),
+                ),
+                kv(
+                    "measured_density_error_max_pct",
+                    format!("{:.4}", s.last.measured_density_error_max_pct),
                 ),
                 kv("cap_hits", s.cap_hits.to_string()),
                 kv("solver", s.solver.clone()),

@@ -38,6 +38,11 @@ pub struct HydroResult {
     pub mean_density_iterations: f64,
     /// DFSPH solves that stopped at `dfsph_max_iterations` without converging (healthy: 0).
     pub cap_hits: u64,
+    /// The measured compression max(ρ − ρ0, 0)/ρ0 of every step's positions, averaged over the
+    /// particles and then over the steps (%): what the solver tolerance promises to bound.
+    pub measured_compression_mean_pct: f64,
+    /// The largest compression of any particle at any step (%).
+    pub measured_compression_max_pct: f64,
 }
 
 /// The scene of the case at `resolution` = H/dp.
@@ -171,5 +176,7 @@ pub fn measure(sim: &mut Simulation) -> HydroResult {
         steps,
         mean_density_iterations: t.density_iterations as f64 / steps.max(1) as f64,
         cap_hits: u64::from(t.cap_hits),
+        measured_compression_mean_pct: t.measured_density_error_pct / t.steps.max(1) as f64,
+        measured_compression_max_pct: t.measured_density_error_max_pct,
     }
 }

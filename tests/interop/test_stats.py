@@ -50,7 +50,8 @@ def decode(b):
     c = Cdr(b)
     d = {"sec": c.i32(), "nanosec": c.u32(), "frame_id": c.string(), "frame": c.u64(), "sim_time": c.f64(),
          "dt": c.f64(), "steps": c.u64(), "divergence_iterations": c.u32(), "density_iterations": c.u32(),
-         "density_error": c.f32(), "cap_hits": c.u64(), "particle_count": c.u32(), "capacity": c.u32(), "published_points": c.u32(),
+         "density_error": c.f32(), "measured_density_error": c.f32(), "measured_density_error_max": c.f32(),
+         "cap_hits": c.u64(), "particle_count": c.u32(), "capacity": c.u32(), "published_points": c.u32(),
          "step_time_ms": c.f32(), "time_scale": c.f32(), "realtime_factor": c.f32(), "keeping_up": c.boolean(),
          "paused": c.boolean(), "emitted": c.u64(), "sunk": c.u64(), "viscosity": c.f64(), "solver": c.string(),
          "backend": c.string()}
@@ -68,8 +69,11 @@ check(d["particle_count"] >= 3000 and d["capacity"] >= d["particle_count"] + 500
 check(0 < d["dt"] <= 5e-3 and d["steps"] > 0 and d["density_iterations"] >= 1, "dt, steps, iterations")
 check(d["time_scale"] == 1.0 and d["viscosity"] == 1e-6 and not d["paused"], "time_scale, viscosity, paused")
 m = deserialize_message(raw[-1], FluidStats)
-check((m.frame, m.steps, m.sim_time, m.cap_hits, m.backend, m.published_points) ==
-      (d["frame"], d["steps"], d["sim_time"], d["cap_hits"], d["backend"], d["published_points"]),
+check(0 <= d["measured_density_error"] <= d["measured_density_error_max"] < 100,
+      f"measured density error {d['measured_density_error']} % <= its max {d['measured_density_error_max']} %")
+check((m.frame, m.steps, m.sim_time, m.cap_hits, m.backend, m.published_points, m.measured_density_error_max) ==
+      (d["frame"], d["steps"], d["sim_time"], d["cap_hits"], d["backend"], d["published_points"],
+       d["measured_density_error_max"]),
       "hand decoding == rclpy deserialize_message")
 frames = [decode(b)["frame"] for b in raw]
 check(all(b == a + 1 for a, b in zip(frames, frames[1:])), f"frame numbers count up by one ({frames[:4]}...)")
@@ -96,7 +100,8 @@ st = diags[-1][1].status[0] if diags and diags[-1][1].status else None
 check(st is not None and st.name == f"{NODE.strip('/')}: solver" and st.hardware_id == "cpu",
       f"diagnostic status name/hardware ({st and st.name!r})")
 keys = {kv.key: kv.value for kv in st.values} if st else {}
-check({"sim_time_s", "steps", "particles", "realtime_factor", "cap_hits"} <= set(keys), f"diagnostic values ({sorted(keys)})")
+check({"sim_time_s", "steps", "particles", "realtime_factor", "cap_hits", "measured_density_error_pct",
+       "measured_density_error_max_pct"} <= set(keys), f"diagnostic values ({sorted(keys)})")
 check(st is not None and st.level in (b"\x00", b"\x01", 0, 1), f"level OK or WARN ({st and st.level!r}: {st and st.message})")
 node.destroy_node()
 finish()
