@@ -79,6 +79,13 @@ impl Fx {
             .write("nbr", &self.cpu.nbr[..n])
             .expect("GPU buffer I/O");
     }
+    /// [`Fx::sorted`], then uploads s = (ρ, 0, 0, 0) from the CPU's density; returns ρ.
+    fn sorted_with_density(&mut self) -> Vec<f32> {
+        self.sorted();
+        let rho = self.cpu.density.clone();
+        self.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+        rho
+    }
     fn write_s(&self, f: impl Fn(usize) -> [f32; 4]) {
         let s: Vec<[f32; 4]> = (0..self.n).map(f).collect();
         self.gpu.write("s", &s).expect("GPU buffer I/O");
@@ -265,9 +272,7 @@ fn dfsph_alpha_matches_cpu() {
     let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
         return;
     };
-    fx.sorted();
-    let rho = fx.cpu.density.clone();
-    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+    let rho = fx.sorted_with_density();
     fx.run(Pipe::DfsphAlpha, fx.n);
     let s = fx.read_s();
     let st = fx.copy();
@@ -372,10 +377,8 @@ fn pressure_matches_cpu() {
     let Some(mut fx) = fixture(Method::Wcsph, |_| {}) else {
         return;
     };
-    fx.sorted();
+    let rho = fx.sorted_with_density();
     let n = fx.n;
-    let rho = fx.cpu.density.clone();
-    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
     fx.run(Pipe::Pressure, n);
     let s = fx.read_s();
     let pr: Vec<f32> = (0..n)
@@ -439,10 +442,8 @@ fn wall_pressure_solves_match_cpu() {
     let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
         return;
     };
-    fx.sorted();
+    let rho = fx.sorted_with_density();
     let n = fx.n;
-    let rho = fx.cpu.density.clone();
-    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
     let st = fx.copy();
     let (p, ctx) = (&st.p, st.ctx());
     for (key, pipe, kappa_v, gravity) in [
@@ -499,10 +500,8 @@ fn viscosity_and_surface_tension_match_cpu() {
     }) else {
         return;
     };
-    fx.sorted();
+    let rho = fx.sorted_with_density();
     let n = fx.n;
-    let rho = fx.cpu.density.clone();
-    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
     let st = fx.copy();
     let (p, ctx) = (&st.p, st.ctx());
     let mut acc = vec![Vec4::ZERO; n];
@@ -528,10 +527,8 @@ fn seed_forces_matches_cpu() {
         let Some(mut fx) = fixture(Method::Seed, |u| u.seed_cap = cap) else {
             return;
         };
-        fx.sorted();
+        let rho = fx.sorted_with_density();
         let n = fx.n;
-        let rho = fx.cpu.density.clone();
-        fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
         let st = fx.copy();
         let mut acc = vec![Vec4::ZERO; n];
         cpu::seed_forces::seed_forces(&st.ctx(), &st.p.id, &st.p.vel, &rho, &mut acc);
@@ -606,10 +603,8 @@ fn integrate_kick_warm_start_matches_cpu() {
     let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
         return;
     };
-    fx.sorted();
+    let rho = fx.sorted_with_density();
     let n = fx.n;
-    let rho = fx.cpu.density.clone();
-    fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
     let p = fx.cpu.particles().clone();
     assert!(
         p.kappa[..n].iter().any(|&k| k > 0.0),
