@@ -96,7 +96,8 @@ fn check_dens(@builtin(local_invocation_id) lid: vec3<u32>) {
 fn finish_err(@builtin(local_invocation_id) lid: vec3<u32>) {
     let t = total(lid.x);
     if (lid.x == 0u) {
-        ctrl.dens_err = mean(t);
-        ctrl.meas_err = mean(t);
+        let m = mean(t);
+        ctrl.dens_err = m;
+        ctrl.meas_err = m;
     }
 }

@@ -3,7 +3,8 @@
 // partials[wg]; `control` adds the partials. `sum_err` sums s.w (the DFSPH solves' residuals);
 // `sum_excess` sums the measured compression max(rho - rho0, 0) / rho0 and takes its largest
 // value and, for WCSPH, the largest |a| (amag), each through one atomicMax per workgroup on the
-// f32 bits (exact). Reads: u, s, amag. Writes: partials, ctrl.a_max_bits, ctrl.meas_max_bits. CPU twin: cpu/mod.rs `mean`, common::max.
+// f32 bits (exact). Reads: u, s, amag. Writes: partials, ctrl.a_max_bits, ctrl.meas_max_bits.
+// CPU twin: cpu/mod.rs `mean`, common::max.
 
 var<workgroup> sums: array<f32, 256>;
 var<workgroup> maxs: array<f32, 256>;

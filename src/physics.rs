@@ -23,11 +23,12 @@ pub const DIVERGENCE_WARM_START: f32 = 0.5;
 /// Warm-start weight of the density solve: each step starts from this fraction of the last
 /// step's κ. A full warm start carries the column's pressure level, a low mode the Jacobi
 /// iterations barely move and the mean-error stop barely sees, from step to step, and it swings
-/// (measured, resting tank, CPU: bottom pressure 1253–2219 Pa around the exact 1880 Pa at H/dp = 12
-/// over 1 s; swings growing to 0–8200 Pa within 0.07 s at H/dp = 24). Starting from 0.8 of it makes
-/// each solve rebuild a fifth of the level from the current density, which damps the swings
-/// (1841–1862 Pa at 12, 1880–2040 Pa at 24) for 10 % more iterations at 12. 0.9 still swings at 24;
-/// SPlisHSPlasH uses 0.5 (steady too, but 35 instead of 21 iterations at 12). docs/solver.
+/// (measured, resting tank, CPU: bottom pressure 1253–2219 Pa around the exact 1880 Pa at
+/// H/dp = 12 over 1 s; 0–8200 Pa within 0.07 s at H/dp = 24). Starting from 0.8 of it makes each
+/// solve rebuild a fifth of the level from the current density: 1841–1862 Pa at 12 for 10 % more
+/// iterations; at 24 it holds (1877–1915 Pa) together with the 0.01 % divergence tolerance, and
+/// is path-dependent without it. 0.9 still swings at 24; SPlisHSPlasH uses 0.5 (steady too, but
+/// 35 instead of 21 iterations at 12). docs/solver.
 pub const DENSITY_WARM_START: f32 = 0.8;
 
 /// Relative threshold on the DFSPH factor's denominator, against (m σ / h)² (σ = 8/(π h³)).

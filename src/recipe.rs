@@ -174,7 +174,8 @@ pub enum Pass {
     /// `dfsph_alpha`.
     DfsphAlpha,
     /// Loads a solve's warm start into the pressure variable: the last step's κᵛ or κ, each
-    /// weighted (`physics::DIVERGENCE_WARM_START`, `DENSITY_WARM_START`) (on the GPU fused into the pass before: `dfsph_alpha`, or the kick).
+    /// weighted (`physics::DIVERGENCE_WARM_START`, `DENSITY_WARM_START`); on the GPU fused into
+    /// the pass before (`dfsph_alpha`, or the kick).
     WarmStart(Solve),
     /// Starts a solve: the walls have applied nothing yet (GPU: a buffer clear).
     ResetWalls,
