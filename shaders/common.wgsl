@@ -74,6 +74,8 @@ struct GpuParams {
     c_visc: f32,         // 2 (d + 2) nu
     inv_rho0: f32,       // 1 / rho0
     dens_warm: f32,      // density warm-start weight (cpu::DENSITY_WARM_START)
+    cheb_t: f32,         // Chebyshev parameter t (physics::chebyshev_t)
+    cheb_delay: u32,     // Jacobi iterations before the acceleration (physics::CHEBYSHEV_DELAY)
 }
 
 // One level of the multi-level scan. Rust twin: gpu::layout::ScanParams.

@@ -55,6 +55,21 @@ pub struct SolveSettings {
     pub min_iters: u32,
     /// Maximum iterations.
     pub max_iters: u32,
+    /// The Chebyshev parameter t of the accelerated solves (`physics::chebyshev_t`).
+    pub chebyshev_t: f32,
+}
+
+impl SolveSettings {
+    /// The settings the parameters `p` ask for.
+    pub fn new(p: &crate::params::FluidParams) -> SolveSettings {
+        SolveSettings {
+            density_tol: (p.dfsph_max_density_error / 100.0) as f32,
+            divergence_tol: (p.dfsph_max_divergence_error / 100.0) as f32,
+            min_iters: p.dfsph_min_iterations as u32,
+            max_iters: p.dfsph_max_iterations as u32,
+            chebyshev_t: crate::physics::chebyshev_t(p.dfsph_chebyshev_rho as f32),
+        }
+    }
 }
 
 /// The latest state for publishing and measuring: positions, velocities and the scalar fields of

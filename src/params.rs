@@ -296,6 +296,31 @@ impl Method {
     }
 }
 
+/// The linear solver of both DFSPH solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinearSolver {
+    /// Relaxed (ω = 0.5), projected Jacobi; the default.
+    Jacobi,
+    /// The same Jacobi iteration with Chebyshev semi-iterative acceleration (`cpu::chebyshev`),
+    /// its weights from the `dfsph_chebyshev_rho` estimate.
+    Chebyshev,
+}
+
+impl LinearSolver {
+    /// All names, in table order.
+    pub const NAMES: &'static [&'static str] = &["jacobi", "chebyshev"];
+
+    /// Parses a name.
+    pub fn parse(s: &str) -> Option<LinearSolver> {
+        match s {
+            "jacobi" => Some(LinearSolver::Jacobi),
+            "chebyshev" => Some(LinearSolver::Chebyshev),
+            _ => None,
+        }
+    }
+}
+
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
@@ -394,6 +419,7 @@ macro_rules! param_table {
 pub(crate) use param_table;
 
 const SOLVERS: &[&str] = Method::NAMES;
+const LINEAR_SOLVERS: &[&str] = LinearSolver::NAMES;
 
 param_table! {
     /// Every fluid property and solver setting. See the module docs; one row per parameter.
@@ -425,6 +451,10 @@ param_table! {
         "DFSPH density solve tolerance: average (rho* - rho0)/rho0, in percent";
     dfsph_max_divergence_error: f64 = 0.01, unit "%", range ParamRange::Float { min: 0.001, max: 10.0 }, runtime true,
         "DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent";
+    dfsph_linear_solver: String = "jacobi", unit "", range ParamRange::Choices(LINEAR_SOLVERS), runtime true,
+        "DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default) or chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure; docs/solver)";
+    dfsph_chebyshev_rho: f64 = 0.9, unit "1", range ParamRange::Float { min: 0.0, max: 0.999 }, runtime true,
+        "Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi)";
     dfsph_min_iterations: i64 = 2, unit "1", range ParamRange::Int { min: 1, max: 100 }, runtime true,
         "DFSPH minimum Jacobi iterations per solve";
     dfsph_max_iterations: i64 = 100, unit "1", range ParamRange::Int { min: 1, max: 1000 }, runtime true,
@@ -473,6 +503,11 @@ impl FluidParams {
     /// [`FluidParams::validate`]; an unknown name falls back to DFSPH).
     pub fn method(&self) -> Method {
         Method::parse(&self.solver).unwrap_or(Method::Dfsph)
+    }
+
+    /// The DFSPH linear solver.
+    pub fn linear_solver(&self) -> LinearSolver {
+        LinearSolver::parse(&self.dfsph_linear_solver).unwrap_or(LinearSolver::Jacobi)
     }
 
     /// Sets one parameter by name, checking its type and range (not cross-parameter

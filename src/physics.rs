@@ -31,6 +31,33 @@ pub const DIVERGENCE_WARM_START: f32 = 0.5;
 /// 35 instead of 21 iterations at 12). docs/solver.
 pub const DENSITY_WARM_START: f32 = 0.8;
 
+/// Jacobi iterations of a solve before the Chebyshev acceleration starts (its weights count from
+/// the first accelerated one): the first iterations settle the free-surface active set.
+pub const CHEBYSHEV_DELAY: u32 = 2;
+
+/// The Chebyshev parameter t = ((1 − √(1 − ρ²))/ρ)² = e^(−2 acosh(1/ρ)) of a relaxed Jacobi
+/// iteration of spectral radius `rho` (0 ≤ ρ < 1; t = 0 at ρ = 0, plain Jacobi).
+pub fn chebyshev_t(rho: f32) -> f32 {
+    if rho <= 0.0 {
+        return 0.0;
+    }
+    let s = (1.0 - (1.0 - rho * rho).max(0.0).sqrt()) / rho;
+    s * s
+}
+
+/// The Chebyshev weight of iteration `it` (0-based): 1 for the first [`CHEBYSHEV_DELAY`], then
+/// ω_j = 2 T_j(1/ρ) / (ρ T_{j+1}(1/ρ)) for j = it − delay + 1 ≥ 1, written with t =
+/// [`chebyshev_t`] as (1 + t)(1 + tʲ)/(1 + tʲ⁺¹), which has no overflow: ω_1 = 2/(2 − ρ²),
+/// falling towards 1 + t = 2/(1 + √(1 − ρ²)). The GPU's `cheb_omega` is the same formula.
+pub fn chebyshev_omega(t: f32, it: u32) -> f32 {
+    if it < CHEBYSHEV_DELAY || t <= 0.0 {
+        return 1.0;
+    }
+    let j = (it - CHEBYSHEV_DELAY + 1) as f32;
+    let tj = (j * t.ln()).exp();
+    (1.0 + t) * (1.0 + tj) / (1.0 + tj * t)
+}
+
 /// Relative threshold on the DFSPH factor's denominator, against (m σ / h)² (σ = 8/(π h³)).
 pub const ALPHA_EPS: f32 = 1e-6;
 

@@ -21,7 +21,7 @@
 //! The compiler walks you through 5 and 6: both interpreters and `parity_case` match every
 //! [`Pass`] without a wildcard.
 
-use crate::params::Method;
+use crate::params::{LinearSolver, Method};
 use serde::Serialize;
 
 /// Declares [`Stage`], its names and [`Stage::ALL`] from one list.
@@ -71,6 +71,8 @@ stages! {
     WallPressure => "wall_pressure",
     /// Applies a pressure to the velocities.
     PressureAccel => "pressure_accel",
+    /// Chebyshev acceleration of a DFSPH solve's Jacobi iterates.
+    Chebyshev => "chebyshev",
     /// Laminar and XSPH viscosity.
     Viscosity => "viscosity",
     /// Surface normals (Akinci 2013).
@@ -191,6 +193,12 @@ pub enum Pass {
     /// The mean error of a solve's last predict against its tolerance; the loop stops here
     /// once converged or at the iteration cap (GPU: `reduce` + `control`).
     Converged(Solve),
+    /// Arms the Chebyshev acceleration of a solve: its previous iterate is the warm-started
+    /// state (`chebyshev`).
+    ChebyshevStart(Solve),
+    /// Combines the iteration's Jacobi iterate with the one before (`chebyshev`, particles and
+    /// walls).
+    Chebyshev(Solve),
     /// A DFSPH solve: runs `body` until a [`Pass::Converged`] in it stops the loop.
     Iterate {
         /// Which solve (its tolerance and iteration count).
@@ -240,6 +248,24 @@ pub const DENSITY_ITERATION: &[Pass] = &[
     Pass::PressureAccel,
 ];
 
+/// One Chebyshev-accelerated iteration of the divergence solve.
+pub const DIVERGENCE_ITERATION_CHEBYSHEV: &[Pass] = &[
+    Pass::Predict(Solve::Divergence),
+    Pass::Converged(Solve::Divergence),
+    Pass::WallPressure(Total::KappaV),
+    Pass::PressureAccel,
+    Pass::Chebyshev(Solve::Divergence),
+];
+
+/// One Chebyshev-accelerated iteration of the density solve.
+pub const DENSITY_ITERATION_CHEBYSHEV: &[Pass] = &[
+    Pass::Predict(Solve::Density),
+    Pass::Converged(Solve::Density),
+    Pass::WallPressure(Total::Kappa),
+    Pass::PressureAccel,
+    Pass::Chebyshev(Solve::Density),
+];
+
 impl Pass {
     /// The stages this pass runs, in order: empty for bookkeeping passes; a loop node's own is
     /// its loop control (the GPU's `control.init`), its body's are listed with the body.
@@ -255,6 +281,7 @@ impl Pass {
             Pass::Iterate { .. } => &[Stage::Control],
             Pass::WallPressure(_) => &[Stage::WallPressure],
             Pass::PressureAccel => &[Stage::PressureAccel],
+            Pass::ChebyshevStart(_) | Pass::Chebyshev(_) => &[Stage::Chebyshev],
             Pass::Predict(Solve::Divergence) => &[Stage::Divergence],
             Pass::Predict(Solve::Density) | Pass::Tait => &[Stage::Pressure],
             Pass::Converged(_) | Pass::Excess => &[Stage::Reduce, Stage::Control],
@@ -275,6 +302,8 @@ impl Pass {
 pub struct Features {
     /// The method.
     pub method: Method,
+    /// DFSPH's linear solver.
+    pub linear_solver: LinearSolver,
     /// ν_eff > 0 or ε > 0 (and not the seed, whose forces hold its viscosity): the viscosity
     /// pass runs.
     pub viscosity: bool,
@@ -297,10 +326,7 @@ impl Features {
         if self.method == Method::Dfsph {
             r.extend([Excess, DfsphAlpha, WarmStart(Solve::Divergence), ResetWalls]);
             r.extend([WallPressure(Total::KappaV), PressureAccel]);
-            r.push(Iterate {
-                solve: Solve::Divergence,
-                body: DIVERGENCE_ITERATION,
-            });
+            self.solve(&mut r, Solve::Divergence);
         }
         if viscosity {
             r.push(Viscosity);
@@ -315,10 +341,7 @@ impl Features {
             Method::Dfsph => {
                 r.extend([kick, WarmStart(Solve::Density), ResetWalls]);
                 r.extend([WallPressure(Total::Kappa), PressureAccel]);
-                r.push(Iterate {
-                    solve: Solve::Density,
-                    body: DENSITY_ITERATION,
-                });
+                self.solve(&mut r, Solve::Density);
                 r.push(Integrate(Phase::Drift));
             }
             Method::Wcsph => {
@@ -335,6 +358,20 @@ impl Features {
         }
         r.push(Check);
         Recipe { passes: r }
+    }
+
+    /// A solve loop after its warm start, in the linear solver's form.
+    fn solve(&self, r: &mut Vec<Pass>, solve: Solve) {
+        let body = match (self.linear_solver, solve) {
+            (LinearSolver::Jacobi, Solve::Divergence) => DIVERGENCE_ITERATION,
+            (LinearSolver::Jacobi, Solve::Density) => DENSITY_ITERATION,
+            (LinearSolver::Chebyshev, Solve::Divergence) => DIVERGENCE_ITERATION_CHEBYSHEV,
+            (LinearSolver::Chebyshev, Solve::Density) => DENSITY_ITERATION_CHEBYSHEV,
+        };
+        if self.linear_solver == LinearSolver::Chebyshev {
+            r.push(Pass::ChebyshevStart(solve));
+        }
+        r.push(Pass::Iterate { solve, body });
     }
 }
 

@@ -324,6 +324,7 @@ impl Simulation {
     pub fn features(&self) -> Features {
         Features {
             method: self.params.method(),
+            linear_solver: self.params.linear_solver(),
             viscosity: self.effective_viscosity() > 0.0 || self.params.xsph > 0.0,
             surface_tension: self.params.surface_tension > 0.0,
             emitters: !self.emitters.is_empty(),
@@ -667,12 +668,7 @@ impl Simulation {
         let u = self.uniforms(dt);
         let mut f = self.features();
         let p = &self.params;
-        let solve = SolveSettings {
-            density_tol: (p.dfsph_max_density_error / 100.0) as f32,
-            divergence_tol: (p.dfsph_max_divergence_error / 100.0) as f32,
-            min_iters: p.dfsph_min_iterations as u32,
-            max_iters: p.dfsph_max_iterations as u32,
-        };
+        let solve = SolveSettings::new(p);
         let dp = p.particle_spacing;
         let mut candidates = Vec::new();
         for e in &mut self.emitters {

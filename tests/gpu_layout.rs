@@ -109,7 +109,9 @@ fn gpu_params_layout_matches_wgsl() {
             eta2,
             c_visc,
             inv_rho0,
-            dens_warm
+            dens_warm,
+            cheb_t,
+            cheb_delay
         ]
     );
     check("GpuParams", std::mem::size_of::<GpuParams>(), rust);

@@ -15,6 +15,7 @@ use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
 use sph_fluid::gpu::layout::Control;
 use sph_fluid::gpu::stages::Pipe;
+use sph_fluid::params::LinearSolver;
 use sph_fluid::particles::Particles;
 use sph_fluid::physics;
 use sph_fluid::recipe::{Features, Pass, Phase, Solve, Total};
@@ -491,6 +492,103 @@ fn wall_pressure_solves_match_cpu() {
     }
 }
 
+/// `chebyshev`: arming a solve, then combining an iteration (particles and walls) at an
+/// accelerated iteration, against `cpu::chebyshev`, for both solves.
+#[test]
+fn chebyshev_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    fx.sorted_with_density();
+    let (n, nb) = (fx.n, fx.nb);
+    let p = fx.cpu.particles().clone();
+    let it = 6;
+    let omega = physics::chebyshev_omega(SOLVE.chebyshev_t, it);
+    assert!(omega > 1.2, "an accelerated iteration (ω = {omega})");
+    for (key, start, combine, kappa_v) in [
+        (
+            "chebyshev.kappa",
+            Pipe::ChebyshevStartKappa,
+            Pipe::ChebyshevKappa,
+            false,
+        ),
+        (
+            "chebyshev.kappa_v",
+            Pipe::ChebyshevStartKappaV,
+            Pipe::ChebyshevKappaV,
+            true,
+        ),
+    ] {
+        let tag = key.replace('.', "_");
+        let kappa = if kappa_v { &p.kappa_v } else { &p.kappa };
+        let mut st = cpu::chebyshev::State {
+            x: vec![Vec4::ZERO; n],
+            d: vec![Vec4::ZERO; n],
+            bd: vec![0.0; nb],
+        };
+        let warm0: Vec<[f32; 2]> = (0..n).map(|i| [p.kappa[i], p.kappa_v[i]]).collect();
+        fx.gpu.write("vel", &p.vel[..n]).expect("GPU buffer I/O");
+        fx.gpu.write("warm", &warm0).expect("GPU buffer I/O");
+        cpu::chebyshev::start(n, &p.vel, kappa, &mut st);
+        fx.run(start, n);
+        let x: Vec<Vec4> = fx.gpu.read("cheb_x", n).expect("GPU buffer I/O");
+        assert!(x == st.x, "{tag}: armed with the warm-started state");
+        // an iterate that moved from x_k, and a history Δ_k
+        let mut vel = p.vel[..n].to_vec();
+        let mut kap = kappa[..n].to_vec();
+        for i in 0..n {
+            let f = 1.0 + 0.01 * (i % 7) as f32;
+            vel[i] = (vel[i].truncate() * f).extend(0.0);
+            kap[i] = kap[i] * f + 1e-3;
+            st.d[i] = Vec4::new(1e-3, -2e-3, 3e-3, 1e-4) * (i % 5) as f32;
+        }
+        let change: Vec<f32> = (0..nb).map(|k| 1e-3 * (k % 4) as f32).collect();
+        let mut applied: Vec<f32> = (0..nb).map(|k| 2e-3 * (k % 3) as f32).collect();
+        st.bd = (0..nb).map(|k| 5e-4 * (k % 5) as f32).collect();
+        let warm: Vec<[f32; 2]> = (0..n)
+            .map(|i| {
+                if kappa_v {
+                    [p.kappa[i], kap[i]]
+                } else {
+                    [kap[i], p.kappa_v[i]]
+                }
+            })
+            .collect();
+        fx.gpu.write("vel", &vel).expect("GPU buffer I/O");
+        fx.gpu.write("warm", &warm).expect("GPU buffer I/O");
+        fx.gpu.write("cheb_d", &st.d).expect("GPU buffer I/O");
+        fx.gpu.write("bpr", &change).expect("GPU buffer I/O");
+        fx.gpu.write("bapplied", &applied).expect("GPU buffer I/O");
+        fx.gpu.write("bcheb", &st.bd).expect("GPU buffer I/O");
+        // control has counted this iteration
+        let ctrl = Control {
+            iters: it + 1,
+            ..Default::default()
+        };
+        fx.gpu.write("ctrl", &[ctrl]).expect("GPU buffer I/O");
+        cpu::chebyshev::particles(omega, n, &mut vel, &mut kap, &mut st);
+        cpu::chebyshev::walls(omega, &change, &mut applied, &mut st.bd);
+        fx.run(combine, n);
+        fx.run(Pipe::ChebyshevWalls, nb);
+        fx.assert_vec4(&format!("{tag}_vel"), "vel", &vel);
+        let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
+        let k = usize::from(kappa_v);
+        let got: Vec<f32> = w.iter().map(|w| w[k]).collect();
+        assert_close(&format!("{tag}_kappa"), &got, &kap, STAGE_REL_TOL);
+        let x: Vec<Vec4> = fx.gpu.read("cheb_x", n).expect("GPU buffer I/O");
+        let d: Vec<Vec4> = fx.gpu.read("cheb_d", n).expect("GPU buffer I/O");
+        let w4 = |v: &[Vec4]| v.iter().map(|v| v.w).collect::<Vec<f32>>();
+        assert_close(&format!("{tag}_x"), &xyz(&x), &xyz(&st.x), STAGE_REL_TOL);
+        assert_close(&format!("{tag}_xw"), &w4(&x), &w4(&st.x), STAGE_REL_TOL);
+        assert_close(&format!("{tag}_d"), &xyz(&d), &xyz(&st.d), STAGE_REL_TOL);
+        assert_close(&format!("{tag}_dw"), &w4(&d), &w4(&st.d), STAGE_REL_TOL);
+        let ga: Vec<f32> = fx.gpu.read("bapplied", nb).expect("GPU buffer I/O");
+        let gd: Vec<f32> = fx.gpu.read("bcheb", nb).expect("GPU buffer I/O");
+        assert_close(&format!("{tag}_walls"), &ga, &applied, STAGE_REL_TOL);
+        assert_close(&format!("{tag}_walls_d"), &gd, &st.bd, STAGE_REL_TOL);
+    }
+}
+
 #[test]
 fn viscosity_and_surface_tension_match_cpu() {
     let Some(mut fx) = fixture(Method::Dfsph, |u| {
@@ -659,6 +757,7 @@ fn excess_matches_cpu() {
         fx.cpu.amag[..n].copy_from_slice(&amag);
         let recipe = Features {
             method,
+            linear_solver: LinearSolver::Chebyshev,
             viscosity: false,
             surface_tension: false,
             emitters: false,
@@ -711,9 +810,14 @@ fn every_pass_has_a_parity_case() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
     let mut seen = std::collections::BTreeSet::new();
     for method in [Method::Dfsph, Method::Wcsph, Method::Seed] {
-        for bits in 0..16u32 {
+        for bits in 0..32u32 {
             let f = Features {
                 method,
+                linear_solver: if bits & 16 != 0 {
+                    LinearSolver::Chebyshev
+                } else {
+                    LinearSolver::Jacobi
+                },
                 viscosity: bits & 1 != 0,
                 surface_tension: bits & 2 != 0,
                 emitters: bits & 4 != 0,
@@ -754,6 +858,7 @@ fn parity_case(pass: &Pass) -> &'static str {
         Pass::WallPressure(Total::Pr) | Pass::PressureAccel => {
             "gpu_stages::wall_pressure_and_pressure_accel_match_cpu"
         }
+        Pass::ChebyshevStart(_) | Pass::Chebyshev(_) => "gpu_stages::chebyshev_matches_cpu",
         Pass::Predict(Solve::Divergence) => "gpu_stages::divergence_matches_cpu",
         Pass::Predict(Solve::Density) | Pass::Tait => "gpu_stages::pressure_matches_cpu",
         // the density warm start is fused into the kick

@@ -2,8 +2,8 @@
 //! (PHYSICS.md "Targets": the CI bars are looser than the goals, which the README reports at
 //! higher resolution).
 
-use sph_fluid::Method;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
+use sph_fluid::{Method, ParamValue};
 
 #[test]
 fn hydrostatic_dfsph_low_resolution() {
@@ -79,57 +79,88 @@ fn seed_method_runs_the_dam_break_with_its_neighbour_cap() {
 /// H/dp = 24 are at most 2.2 times those at 12 (linear growth, 10 % slack). Before the density
 /// warm start was weighted and the divergence tolerance tightened, the bottom pressure swung from
 /// 1253 to 2219 Pa (exact 1880 Pa) at 12 and from 0 to 8200 Pa within 0.07 s at 24.
-#[test]
-fn a_resting_column_holds_its_pressure_at_every_step_and_resolution() {
-    let mut iterations = Vec::new();
-    for res in [12usize, 24] {
-        let cfg = CaseConfig::new(Method::Dfsph, res);
-        let mut sim = cfg.simulation(hydrostatic::scene(&cfg)).expect("builds");
-        let dp = hydrostatic::HEIGHT / res as f64;
-        let (rho0, g) = (1000.0, 9.81);
-        let (mut its, mut steps, mut worst) = (0u64, 0u64, 0.0f64);
-        loop {
-            sim.request_frame();
-            let st = sim.step().expect("steps");
-            its += u64::from(st.density_iterations);
-            steps += 1;
-            if st.t < 0.1 {
-                continue;
-            }
-            assert_eq!(
-                st.cap_hits, 0,
-                "H/dp = {res}: a solve hit its cap at t = {}",
-                st.t
-            );
-            let f = sim.frame();
-            let (mut p, mut z, mut k) = (0.0f64, 0.0f64, 0usize);
-            for i in 0..f.n {
-                if (f.pos[i].z as f64) < dp {
-                    p += f.pressure[i] as f64;
-                    z += f.pos[i].z as f64;
-                    k += 1;
-                }
-            }
-            let (p, z) = (p / k as f64, z / k as f64);
-            let exact = rho0 * g * (hydrostatic::HEIGHT - z);
-            let err = (p - exact).abs() / exact;
-            worst = worst.max(err);
-            assert!(
-                err <= 0.05,
-                "H/dp = {res}, t = {:.3} s: bottom pressure {p:.0} Pa against {exact:.0} Pa",
-                st.t
-            );
-            if st.t >= 0.3 {
-                break;
+/// Runs the resting tank at H/dp = `res` with the parameter overrides `extra` to 0.3 s; from
+/// 0.1 s on, every step's bottom pressure is within 5 % of ρ0 g (H − z) and no solve stops at its
+/// cap. Returns the mean density iterations per step.
+fn resting_column(res: usize, extra: &[(&str, ParamValue)]) -> f64 {
+    let mut cfg = CaseConfig::new(Method::Dfsph, res);
+    cfg.extra = extra
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    let mut sim = cfg.simulation(hydrostatic::scene(&cfg)).expect("builds");
+    let dp = hydrostatic::HEIGHT / res as f64;
+    let (rho0, g) = (1000.0, 9.81);
+    let (mut its, mut steps, mut worst) = (0u64, 0u64, 0.0f64);
+    loop {
+        sim.request_frame();
+        let st = sim.step().expect("steps");
+        its += u64::from(st.density_iterations);
+        steps += 1;
+        if st.t < 0.1 {
+            continue;
+        }
+        assert_eq!(
+            st.cap_hits, 0,
+            "H/dp = {res} {extra:?}: a solve hit its cap at t = {}",
+            st.t
+        );
+        let f = sim.frame();
+        let (mut p, mut z, mut k) = (0.0f64, 0.0f64, 0usize);
+        for i in 0..f.n {
+            if (f.pos[i].z as f64) < dp {
+                p += f.pressure[i] as f64;
+                z += f.pos[i].z as f64;
+                k += 1;
             }
         }
-        let mean = its as f64 / steps as f64;
-        eprintln!(
-            "H/dp = {res}: worst bottom pressure error {:.2} %, {mean:.1} density iterations per step",
-            100.0 * worst
+        let (p, z) = (p / k as f64, z / k as f64);
+        let exact = rho0 * g * (hydrostatic::HEIGHT - z);
+        let err = (p - exact).abs() / exact;
+        worst = worst.max(err);
+        assert!(
+            err <= 0.05,
+            "H/dp = {res} {extra:?}, t = {:.3} s: bottom pressure {p:.0} Pa against {exact:.0} Pa",
+            st.t
         );
-        iterations.push(mean);
+        if st.t >= 0.3 {
+            break;
+        }
     }
+    let mean = its as f64 / steps as f64;
+    eprintln!(
+        "H/dp = {res} {extra:?}: worst bottom pressure error {:.2} %, {mean:.1} density iterations per step",
+        100.0 * worst
+    );
+    mean
+}
+
+/// `dfsph_linear_solver = chebyshev` keeps the small tank's pressure (the bars of
+/// [`resting_column`]) with at most 0.6 times the Jacobi iterations (measured, 2-core VM: 9.3
+/// against 20.6 per step at ρ = 0.9). It is not the default: at H/dp = 24 it misses the
+/// pressure bar (docs/solver).
+#[test]
+fn chebyshev_cuts_the_iterations_of_a_small_resting_tank() {
+    let jacobi = resting_column(12, &[]);
+    let cheb = resting_column(
+        12,
+        &[(
+            "dfsph_linear_solver",
+            ParamValue::String("chebyshev".into()),
+        )],
+    );
+    assert!(
+        cheb <= 0.6 * jacobi,
+        "chebyshev: {cheb:.1} density iterations per step against jacobi's {jacobi:.1}"
+    );
+}
+
+#[test]
+fn a_resting_column_holds_its_pressure_at_every_step_and_resolution() {
+    let iterations: Vec<f64> = [12usize, 24]
+        .into_iter()
+        .map(|res| resting_column(res, &[]))
+        .collect();
     assert!(
         iterations[1] <= 2.2 * iterations[0],
         "density iterations grow faster than the resolution: {:.1} at H/dp = 12, {:.1} at 24",

@@ -113,13 +113,7 @@ pub fn setup(scene: Scene) -> (Simulation, Statics, Particles) {
 
 /// The solve settings of `sim`'s parameters.
 pub fn settings(sim: &Simulation) -> SolveSettings {
-    let p = sim.params();
-    SolveSettings {
-        density_tol: (p.dfsph_max_density_error / 100.0) as f32,
-        divergence_tol: (p.dfsph_max_divergence_error / 100.0) as f32,
-        min_iters: p.dfsph_min_iterations as u32,
-        max_iters: p.dfsph_max_iterations as u32,
-    }
+    SolveSettings::new(sim.params())
 }
 
 /// Copy bandwidth (GB/s, bytes read + written) of `bytes`-sized buffer copies, `reps` in one submit.

@@ -6,6 +6,7 @@
 
 pub mod cell_id;
 pub mod cell_range;
+pub mod chebyshev;
 pub mod check;
 pub mod common;
 pub mod density;
@@ -82,6 +83,10 @@ pub struct CpuSolver {
     pub wall: Wall,
     /// The total pressure p/ρ² of the current solve, as the walls extrapolate it.
     pub prt: Vec<f32>,
+    /// The Chebyshev acceleration's state of the current solve.
+    pub cheb: chebyshev::State,
+    /// The index of the running solve iteration.
+    iter: u32,
     flags: Vec<u32>,
     remove: Vec<bool>,
     scratch: reorder::Scratch,
@@ -113,6 +118,12 @@ impl CpuSolver {
                 next: vec![0.0; nb],
             },
             prt: vec![0.0; cap],
+            cheb: chebyshev::State {
+                x: vec![Vec4::ZERO; cap],
+                d: vec![Vec4::ZERO; cap],
+                bd: vec![0.0; nb],
+            },
+            iter: 0,
             flags: vec![0; cap],
             remove: vec![false; cap],
             saved: None,
@@ -234,6 +245,23 @@ impl CpuSolver {
                 &mut self.p.vel,
                 &mut self.amag,
             ),
+            Pass::ChebyshevStart(solve) => {
+                let kappa = match solve {
+                    Solve::Divergence => &self.p.kappa_v,
+                    Solve::Density => &self.p.kappa,
+                };
+                chebyshev::start(n, &self.p.vel, kappa, &mut self.cheb);
+            }
+            Pass::Chebyshev(solve) => {
+                let omega = crate::physics::chebyshev_omega(input.solve.chebyshev_t, self.iter);
+                let kappa = match solve {
+                    Solve::Divergence => &mut self.p.kappa_v,
+                    Solve::Density => &mut self.p.kappa,
+                };
+                chebyshev::particles(omega, n, &mut self.p.vel, kappa, &mut self.cheb);
+                let w = &mut self.wall;
+                chebyshev::walls(omega, &w.next, &mut w.applied, &mut self.cheb.bd);
+            }
             Pass::Predict(Solve::Divergence) => divergence::divergence(
                 &ctx,
                 &self.p.vel,
@@ -406,6 +434,7 @@ impl CpuSolver {
         });
         let mut it = 0;
         loop {
+            self.iter = it;
             for &pass in body {
                 self.run(u, pass, input, rep);
                 if let Pass::Converged(_) = pass {

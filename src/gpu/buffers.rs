@@ -86,6 +86,7 @@ impl Buffers {
         }
         let per_particle = [
             "cell", "slot", "tmp", "order", "s", "nbr", "amag", "accel", "normal", "flags",
+            "cheb_x", "cheb_d",
         ];
         for name in per_particle {
             let bytes = cap * elem_bytes(name);
@@ -97,12 +98,13 @@ impl Buffers {
         let nc = u64::from(s.cells) + 1;
         let cand = u64::from(s.candidates.max(1));
         // (name, elements, usage); sinks and candidates are two vec4 each
-        let singles: [(&'static str, u64, wgpu::BufferUsages); 13] = [
+        let singles: [(&'static str, u64, wgpu::BufferUsages); 14] = [
             ("cell_start", nc, STORAGE),
             ("bpos", nb, STORAGE),
             ("bstart", nc, STORAGE),
             ("bpr", nb, STORAGE),
             ("bapplied", nb, STORAGE),
+            ("bcheb", nb, STORAGE),
             ("partials", cap.div_ceil(2048).max(1), STORAGE),
             ("ctrl", 1, STORAGE),
             ("args", 1, STORAGE.union(wgpu::BufferUsages::INDIRECT)),

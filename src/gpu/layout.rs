@@ -7,7 +7,7 @@
 use crate::backend::SolveSettings;
 use crate::kernel::{Cohesion, CubicSpline, SeedKernels};
 use crate::physics::{
-    DENSITY_WARM_START, DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA,
+    CHEBYSHEV_DELAY, DENSITY_WARM_START, DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA,
     MIN_DIVERGENCE_NEIGHBORS, alpha_eps, c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
@@ -66,6 +66,10 @@ pub struct GpuParams {
     pub inv_rho0: f32,
     /// Density warm-start weight.
     pub dens_warm: f32,
+    /// The Chebyshev parameter t.
+    pub cheb_t: f32,
+    /// Jacobi iterations before the Chebyshev acceleration starts.
+    pub cheb_delay: u32,
 }
 
 impl GpuParams {
@@ -106,6 +110,8 @@ impl GpuParams {
             c_visc: c_visc(u.viscosity),
             inv_rho0: 1.0 / u.rho0,
             dens_warm: DENSITY_WARM_START,
+            cheb_t: solve.chebyshev_t,
+            cheb_delay: CHEBYSHEV_DELAY,
         }
     }
 }

@@ -209,6 +209,22 @@ impl GpuSolver {
                 self.dispatch(enc, pipe, over(ARGS_BOUNDARY, z.nb))?;
             }
             Pass::PressureAccel => self.dispatch(enc, Pipe::PressureAccel, particles)?,
+            Pass::ChebyshevStart(solve) => {
+                enc.clear_buffer(self.bufs.get("bcheb")?, 0, None);
+                let pipe = match solve {
+                    Solve::Divergence => Pipe::ChebyshevStartKappaV,
+                    Solve::Density => Pipe::ChebyshevStartKappa,
+                };
+                self.dispatch(enc, pipe, particles)?;
+            }
+            Pass::Chebyshev(solve) => {
+                let pipe = match solve {
+                    Solve::Divergence => Pipe::ChebyshevKappaV,
+                    Solve::Density => Pipe::ChebyshevKappa,
+                };
+                self.dispatch(enc, pipe, particles)?;
+                self.dispatch(enc, Pipe::ChebyshevWalls, over(ARGS_BOUNDARY, z.nb))?;
+            }
             Pass::Predict(Solve::Divergence) => self.dispatch(enc, Pipe::Divergence, particles)?,
             Pass::Predict(Solve::Density) | Pass::Tait => {
                 self.dispatch(enc, Pipe::Pressure, particles)?

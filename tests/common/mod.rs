@@ -21,6 +21,8 @@ pub const SOLVE: SolveSettings = SolveSettings {
     divergence_tol: 1e-3,
     min_iters: 2,
     max_iters: 100,
+    // physics::chebyshev_t(0.9), the default spectral-radius estimate
+    chebyshev_t: 0.392_86,
 };
 
 /// A step's input under [`SOLVE`] with no sinks and no nozzle candidates.

@@ -24,8 +24,8 @@ check(client.wait_for_services(timeout_sec=20.0), f"six parameter services under
 
 # every parameter of the core's table and the node's own, served
 FLUID = ["solver", "particle_spacing", "rest_density", "viscosity", "xsph", "surface_tension", "gravity", "cfl",
-         "dt_min", "dt_max", "dfsph_max_density_error", "dfsph_max_divergence_error", "dfsph_min_iterations",
-         "dfsph_max_iterations", "wcsph_speed_of_sound", "seed_stiffness", "seed_neighbor_cap", "max_speed",
+         "dt_min", "dt_max", "dfsph_max_density_error", "dfsph_max_divergence_error", "dfsph_linear_solver",
+         "dfsph_chebyshev_rho", "dfsph_min_iterations", "dfsph_max_iterations", "wcsph_speed_of_sound", "seed_stiffness", "seed_neighbor_cap", "max_speed",
          "time_scale"]
 NODE_OWN = ["scene", "publish_rate", "cloud_fields", "cloud_max_points", "frame_id", "qos.reliability", "qos.depth",
             "use_sim_time", "publish_clock", "record", "backend", "solver_threads", "emitter_capacity", "emitters", "sinks"]
