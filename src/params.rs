@@ -453,8 +453,8 @@ param_table! {
         "DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent";
     dfsph_linear_solver: String = "jacobi", unit "", range ParamRange::Choices(LINEAR_SOLVERS), runtime true,
         "DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default) or chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure; docs/solver)";
-    dfsph_chebyshev_rho: f64 = 0.9, unit "1", range ParamRange::Float { min: 0.0, max: 0.999 }, runtime true,
-        "Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi)";
+    dfsph_chebyshev_rho: f64 = 0.9, unit "1", range ParamRange::Float { min: 0.0, max: 0.95 }, runtime true,
+        "Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi; above 0.95 the resting tank at H/dp = 24 diverged)";
     dfsph_min_iterations: i64 = 2, unit "1", range ParamRange::Int { min: 1, max: 100 }, runtime true,
         "DFSPH minimum Jacobi iterations per solve";
     dfsph_max_iterations: i64 = 100, unit "1", range ParamRange::Int { min: 1, max: 1000 }, runtime true,

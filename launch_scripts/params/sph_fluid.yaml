@@ -33,7 +33,7 @@
     dfsph_max_divergence_error: 0.01
     # DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default) or chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure; docs/solver); one of jacobi, chebyshev; runtime
     dfsph_linear_solver: "jacobi"
-    # Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi); [0, 0.999]; runtime
+    # Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi; above 0.95 the resting tank at H/dp = 24 diverged); [0, 0.95]; runtime
     dfsph_chebyshev_rho: 0.9
     # DFSPH minimum Jacobi iterations per solve; [1, 100]; runtime
     dfsph_min_iterations: 2
