@@ -6,6 +6,7 @@
 #   bash .ci/device/gpu.sh pareto node     # GPU pareto rows at a/dp 10, 20; a 15 s node run
 #   bash .ci/device/gpu.sh ab              # `scale` at 1M, this commit against .bench/sph_bench_base
 #   bash .ci/device/gpu.sh hydro           # the resting tank on the GPU at H/dp = 24 and 48, 2 s
+#   bash .ci/device/gpu.sh dam             # the dam break on the GPU at a/dp = 40
 #
 # Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
 # seconds), and each writes its files as it finishes, so a run cut short keeps what it did.
@@ -70,13 +71,22 @@ for part in "$@"; do
             stamp "ab round $r"
         done ;;
     hydro)
-        # DFSPH's accuracy at resolution (issue 13): one JSON object per run, cap hits included
-        for res in 24 48; do
-            timeout "${HYDRO_T:-240}" $B validate hydrostatic --backend gpu --resolution $res \
-                --json > "$OUT/hydro_gpu_$res.json" 2> "$OUT/hydro_gpu_$res.err"
-            stamp "hydro $res rc=$?"; cat "$OUT/hydro_gpu_$res.json" | tee -a "$L"; echo | tee -a "$L"
+        # DFSPH's accuracy at resolution (issue 13): one JSON object per run, cap hits included;
+        # HYDRO_SOLVERS: the dfsph_linear_solver values to run (default jacobi)
+        for solver in ${HYDRO_SOLVERS:-jacobi}; do
+            for res in 24 48; do
+                f="$OUT/hydro_gpu_${solver}_$res"
+                timeout "${HYDRO_T:-240}" $B validate hydrostatic --backend gpu --resolution $res \
+                    --set dfsph_linear_solver=$solver --json > "$f.json" 2> "$f.err"
+                stamp "hydro $solver $res rc=$?"; cat "$f.json" | tee -a "$L"; echo | tee -a "$L"
+            done
         done ;;
-    *) stamp "unknown part $part (want stress, skip, pareto, node, ab, hydro)" ;;
+    dam)
+        # the dam break on the GPU at a/dp = 40 (issue 13: the front error falls with resolution)
+        timeout "${DAM_T:-200}" $B validate dam-break --backend gpu --resolution 40 --json \
+            > "$OUT/dam_gpu_40.json" 2> "$OUT/dam_gpu_40.err"
+        stamp "dam 40 rc=$?"; cat "$OUT/dam_gpu_40.json" | tee -a "$L"; echo | tee -a "$L" ;;
+    *) stamp "unknown part $part (want stress, skip, pareto, node, ab, hydro, dam)" ;;
     esac
 done
 stamp end
