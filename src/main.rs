@@ -14,8 +14,8 @@ fn main() -> std::process::ExitCode {
     logging::init(level);
     let cfg = match node::configure(argv) {
         Ok(c) => c,
-        Err(node::NodeError::Usage(u)) if u == node::USAGE => {
-            println!("{u}");
+        Err(node::NodeError::Help(text)) => {
+            print!("{text}");
             return std::process::ExitCode::SUCCESS;
         }
         Err(e) => {

@@ -70,6 +70,28 @@ fn cloud_from_the_default_node() {
     case(101, "test_cloud.py", "/sph_fluid", &[]);
 }
 
+/// SIGINT and SIGTERM each end the node in ≤ 1 s in the middle of a long first step (the
+/// default scene on the CPU backend).
+#[test]
+fn sigint_ends_the_node_during_a_step() {
+    case(
+        121,
+        "test_signals.py",
+        "/sig_int",
+        &["--ros-args", "-r", "__node:=sig_int", "-p", "backend:=cpu"],
+    );
+}
+
+#[test]
+fn sigterm_ends_the_node_during_a_step() {
+    case(
+        122,
+        "test_signals.py",
+        "/sig_term",
+        &["--ros-args", "-r", "__node:=sig_term", "-p", "backend:=cpu"],
+    );
+}
+
 #[test]
 fn stats_and_diagnostics() {
     case(102, "test_stats.py", "/sph_fluid", LIGHT);

@@ -33,7 +33,10 @@ fn params_file_is_current_and_loads() {
 fn bad_overrides_fail_before_dds() {
     for (args, want) in [
         (vec!["--ros-args", "-p", "viscosity:=7"], "out of range"),
-        (vec!["--ros-args", "-p", "no_such:=1"], "not declared"),
+        (
+            vec!["--strict-params", "--ros-args", "-p", "no_such:=1"],
+            "not declared",
+        ),
         (
             vec![
                 "--ros-args",
@@ -100,4 +103,68 @@ fn big_cloud_warning_names_the_sysctl() {
         w.contains("sudo sysctl -w net.core.rmem_max=33554432 net.core.rmem_default=33554432"),
         "{w}"
     );
+}
+
+/// A params file shared by a whole stack: `/**` keys for other nodes (`robot_radius`) are
+/// ignored, as rclcpp ignores them, while the node's own keys in the same file apply;
+/// `--strict-params` rejects the foreign key.
+#[test]
+fn a_shared_params_file_with_foreign_keys_starts_the_node() {
+    let dir = std::env::temp_dir().join(format!("sph-shared-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("stack.yaml");
+    std::fs::write(
+        &path,
+        "/**:\n  ros__parameters:\n    robot_radius: 0.3\n    use_sim_time: false\n    viscosity: 0.002\n",
+    )
+    .expect("write");
+    let file = path.to_str().expect("utf-8").to_string();
+    let args = |strict: bool| {
+        let mut a: Vec<String> = Vec::new();
+        if strict {
+            a.push("--strict-params".into());
+        }
+        a.extend(["--ros-args".into(), "--params-file".into(), file.clone()]);
+        a
+    };
+    let cfg = node::configure(args(false)).expect("foreign keys are ignored");
+    assert_eq!(cfg.table.store().fluid.viscosity, 0.002, "own keys apply");
+    let err = node::configure(args(true)).err().map(|e| e.to_string());
+    assert!(
+        err.as_deref()
+            .is_some_and(|e| e.contains("robot_radius") && e.contains("not declared")),
+        "{err:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--help` is the whole map: every option the parser takes and every parameter with its default.
+#[test]
+fn help_lists_every_option_and_parameter() {
+    let err = node::configure(vec!["--help".into()]).err();
+    let Some(node::NodeError::Help(text)) = err else {
+        panic!("--help gives the help text, got {err:?}");
+    };
+    for opt in [
+        "--scene",
+        "--record",
+        "--run-secs",
+        "--check",
+        "--print-params",
+        "--strict-params",
+        "--params-file",
+        "--log-level",
+    ] {
+        assert!(text.contains(opt), "--help lacks {opt}");
+    }
+    let specs = sph_fluid::params::FLUID_PARAMS
+        .iter()
+        .chain(store::NODE_PARAMS.iter());
+    for spec in specs {
+        assert!(
+            text.contains(&format!("  {} ", spec.name)),
+            "--help lacks {}",
+            spec.name
+        );
+    }
 }

@@ -37,11 +37,55 @@ pub struct AppArgs {
     pub check: bool,
     /// `--print-params`: print every parameter as a params file and exit.
     pub print_params: bool,
+    /// `--strict-params`: an override of a parameter the node does not declare is an error
+    /// (by default it is warned about and ignored, as rclcpp does).
+    pub strict_params: bool,
 }
 
 /// Usage text.
 pub const USAGE: &str = "usage: sph_fluid_node [--scene FILE] [--record DIR] [--run-secs S] [--check] [--print-params] \
-[--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r __node:=NAME] [-r __ns:=/NS] [-r FROM:=TO] [--log-level LEVEL]]";
+[--strict-params] [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r __node:=NAME] [-r __ns:=/NS] [-r FROM:=TO] [--log-level LEVEL]]";
+
+/// The options of `--help`, one line each.
+const OPTIONS: &str = "\
+options:
+  --scene FILE         scene YAML (default: the embedded dam break); same as -p scene:=FILE
+  --record DIR         record the cloud and stats topics to a rosbag2 (MCAP) in DIR; -p record:=DIR
+  --run-secs S         exit after S seconds
+  --check              load the scene and every override, report, and exit before joining DDS
+  --print-params       print every parameter with its default as a params file, and exit
+  --strict-params      an override of an undeclared parameter is an error (default: ignored
+                       with a warning, as rclcpp does with a shared params file)
+  -h, --help           this text
+ROS arguments (after --ros-args):
+  -p NAME:=VALUE       set a parameter at start-up
+  --params-file FILE   a params file (keys under /**, the node name or its namespace)
+  -r __node:=NAME      node name;  -r __ns:=/NS  namespace;  -r FROM:=TO  topic remap
+  --log-level LEVEL    debug, info, warn, error or fatal
+Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on loopback).
+";
+
+/// The full `--help` text: usage, options and every parameter with its default, unit and range
+/// (from the parameter tables, so it cannot go stale).
+pub fn help() -> String {
+    let mut out = format!("{USAGE}\n\n{OPTIONS}parameters (-p NAME:=VALUE, ros2 param set):\n");
+    let rows = crate::params::FLUID_PARAMS
+        .iter()
+        .chain(crate::ros::store::NODE_PARAMS.iter());
+    for spec in rows {
+        let unit = if spec.unit.is_empty() || spec.unit == "1" {
+            String::new()
+        } else {
+            format!(" {}", spec.unit)
+        };
+        out.push_str(&format!(
+            "  {:<28} {}{unit}, {}\n",
+            spec.name, spec.default, spec.range
+        ));
+    }
+    out.push_str("Descriptions: ros2 param describe, or launch_scripts/params/sph_fluid.yaml.\n");
+    out
+}
 
 /// Parses the node's own arguments.
 pub fn parse_app_args(args: &[String]) -> Result<AppArgs, NodeError> {
@@ -65,7 +109,8 @@ pub fn parse_app_args(args: &[String]) -> Result<AppArgs, NodeError> {
             }
             "--check" => a.check = true,
             "--print-params" => a.print_params = true,
-            "-h" | "--help" => return Err(NodeError::Usage(USAGE.to_string())),
+            "--strict-params" => a.strict_params = true,
+            "-h" | "--help" => return Err(NodeError::Help(help())),
             other => {
                 return Err(NodeError::Usage(format!(
                     "unknown argument '{other}'\n{USAGE}"
@@ -99,7 +144,7 @@ pub fn configure(argv: Vec<String>) -> Result<Config, NodeError> {
     let ros = RosArgs::parse(argv, NODE_NAME)?;
     let app = parse_app_args(&ros.app_args)?;
     let name = node_name(&ros, NODE_NAME)?;
-    let overrides = overrides(&app, &ros, &name.fully_qualified_name())?;
+    let overrides = declared(overrides(&app, &ros, &name.fully_qualified_name())?, &app);
 
     // The scene first: its params block gives the fluid parameters their starting values.
     let scene_path = overrides
@@ -135,6 +180,28 @@ pub fn configure(argv: Vec<String>) -> Result<Config, NodeError> {
         table,
         scene,
     })
+}
+
+/// The overrides of declared parameters. The others, a shared params file's keys for other
+/// nodes under `/**` say, are warned about once each and dropped, as rclcpp does, unless
+/// `--strict-params` (then the table rejects them).
+fn declared(overrides: Vec<msgs::Parameter>, app: &AppArgs) -> Vec<msgs::Parameter> {
+    if app.strict_params {
+        return overrides;
+    }
+    let (kept, foreign): (Vec<_>, Vec<_>) = overrides
+        .into_iter()
+        .partition(|p| NodeStore::declares(&p.name));
+    let mut names: Vec<&str> = foreign.iter().map(|p| p.name.as_str()).collect();
+    names.sort_unstable();
+    names.dedup();
+    for n in names {
+        log::warn!(
+            "ignoring the override of '{n}': this node declares no such parameter \
+             (--strict-params makes that an error)"
+        );
+    }
+    kept
 }
 
 /// `--scene`, `--record`, then the ROS arguments' overrides for `fqn`, in that order.

@@ -29,7 +29,7 @@ use crate::solver::Simulation;
 
 pub use crate::ros::clock::{NodeClock, system_time};
 pub use crate::ros::config::{
-    AppArgs, Config, STOCK_RECEIVER_LIMIT, SYSCTL_HINT, USAGE, cloud_size_warning, configure,
+    AppArgs, Config, STOCK_RECEIVER_LIMIT, SYSCTL_HINT, USAGE, cloud_size_warning, configure, help,
     parse_app_args,
 };
 pub use crate::ros::discovery::{
@@ -48,6 +48,9 @@ pub enum NodeError {
     /// A node-specific command-line argument.
     #[error("{0}")]
     Usage(String),
+    /// `--help`: the text to print (not an error).
+    #[error("{0}")]
+    Help(String),
     /// `ROS_DOMAIN_ID`.
     #[error("ROS_DOMAIN_ID '{0}' is not a number in 0..=232")]
     DomainId(String),
@@ -260,8 +263,26 @@ fn recorder(s: &NodeSettings, pubs: &Publishers) -> Result<Option<Recorder>, Nod
     Ok(Some(r))
 }
 
+/// SIGINT and SIGTERM, each handled from the start of [`run`] to its end: one handler each,
+/// installed once, so a signal that comes while the loop is busy is kept, not lost.
+struct Signals {
+    interrupt: tokio::signal::unix::Signal,
+    terminate: tokio::signal::unix::Signal,
+}
+
+impl Signals {
+    fn install() -> std::io::Result<Signals> {
+        use tokio::signal::unix::{SignalKind, signal};
+        Ok(Signals {
+            interrupt: signal(SignalKind::interrupt())?,
+            terminate: signal(SignalKind::terminate())?,
+        })
+    }
+}
+
 /// Runs the node until SIGINT/SIGTERM (or `--run-secs`).
 pub async fn run(cfg: Config) -> Result<(), NodeError> {
+    let mut signals = Signals::install()?;
     let settings = cfg.table.store().node.clone();
     let fqn = cfg.name.fully_qualified_name();
     let ns = cfg.name.namespace().to_string();
@@ -323,7 +344,15 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
     };
     let snapshots = solver.snapshots.clone();
     let started = std::time::Instant::now();
-    publish_until_shutdown(&mut frames, snapshots.clone(), settings_rx, run_secs, &fqn).await?;
+    publish_until_shutdown(
+        &mut frames,
+        &mut signals,
+        snapshots.clone(),
+        settings_rx,
+        run_secs,
+        &fqn,
+    )
+    .await?;
     log_shutdown(&fqn, &snapshots.borrow(), frames.frame, started);
     if let Some(r) = frames.recorder.take() {
         match r.finish() {
@@ -331,7 +360,7 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
             Err(e) => log::error!("{e}"),
         }
     }
-    solver.stop();
+    solver.stop(Duration::from_millis(300));
     // Give /rosout a moment to flush before the participant goes.
     tokio::time::sleep(Duration::from_millis(200)).await;
     Ok(())
@@ -341,6 +370,7 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
 /// until a signal or `--run-secs`.
 async fn publish_until_shutdown(
     frames: &mut Frames,
+    signals: &mut Signals,
     mut snapshots: watch::Receiver<Arc<Snapshot>>,
     mut settings: watch::Receiver<NodeSettings>,
     run_secs: Option<f64>,
@@ -348,7 +378,6 @@ async fn publish_until_shutdown(
 ) -> Result<(), NodeError> {
     let mut tick = interval(frames.settings.publish_rate);
     let mut diag_tick = interval(1.0);
-    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let end = run_secs.map(|s| tokio::time::Instant::now() + Duration::from_secs_f64(s));
     let until_end = async {
         match end {
@@ -376,8 +405,8 @@ async fn publish_until_shutdown(
                     tick = interval(frames.settings.publish_rate);
                 }
             }
-            _ = tokio::signal::ctrl_c() => return Ok(()),
-            _ = sigterm.recv() => return Ok(()),
+            _ = signals.interrupt.recv() => return Ok(()),
+            _ = signals.terminate.recv() => return Ok(()),
             _ = &mut until_end => return Ok(()),
         }
     }

@@ -353,12 +353,24 @@ impl SolverThread {
         })
     }
 
-    /// Stops the thread and waits for it.
-    pub fn stop(mut self) {
+    /// Stops the thread: it stops at the end of its current step. Waits for that at most
+    /// `patience`; a step still running then is left to end with the process (nothing of it is
+    /// kept: the bag and the last frame are already out), so shutdown never waits for a long step.
+    pub fn stop(mut self, patience: Duration) {
         let _ = self.commands.send(Command::Stop);
-        if let Some(j) = self.join.take()
-            && j.join().is_err()
-        {
+        let Some(j) = self.join.take() else {
+            return;
+        };
+        let until = Instant::now() + patience;
+        while !j.is_finished() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        if !j.is_finished() {
+            log::info!(
+                "the solver is in the middle of a step; not waiting for it ({:.1} s)",
+                patience.as_secs_f64()
+            );
+        } else if j.join().is_err() {
             log::error!("the solver thread panicked");
         }
     }
@@ -457,6 +469,6 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
             "wall span after reset {} ≥ before {wall_before}",
             s.wall_s
         );
-        t.stop();
+        t.stop(Duration::from_secs(10));
     }
 }

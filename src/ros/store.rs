@@ -286,6 +286,18 @@ impl ParamStore for NodeStore {
 }
 
 impl NodeStore {
+    /// Whether some node could declare `name`: a fluid parameter, a node setting, the `emitters`
+    /// and `sinks` lists or a field of one of their entries (whether that entry exists is the
+    /// set's business). Start-up ignores overrides of any other name, as rclcpp does.
+    pub fn declares(name: &str) -> bool {
+        FluidParams::spec(name).is_some()
+            || NodeSettings::spec(name).is_some()
+            || name == "emitters"
+            || name == "sinks"
+            || split_dynamic("emitters", name, EMITTER_FIELDS).is_some()
+            || split_dynamic("sinks", name, SINK_FIELDS).is_some()
+    }
+
     /// A batch's `emitters` or `sinks` list: declares new names (at their defaults), undeclares
     /// removed ones.
     fn set_list(&mut self, which: &str, list: &[String]) -> Result<(), String> {

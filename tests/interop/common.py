@@ -77,10 +77,10 @@ def wait_service(node, client, timeout=TIMEOUT):
     return False
 
 
-def stop_node(timeout=10.0):
-    """SIGTERM the Rust node (NODE_PID from the harness) and wait until it has exited."""
+def stop_node(timeout=10.0, sig=signal.SIGTERM):
+    """Send `sig` to the Rust node (NODE_PID from the harness) and wait until it has exited."""
     pid = int(os.environ["NODE_PID"])
-    os.kill(pid, signal.SIGTERM)
+    os.kill(pid, sig)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         try:
