@@ -26,7 +26,7 @@ impl std::str::FromStr for BackendChoice {
             "auto" => Ok(Self::Auto),
             "gpu" => Ok(Self::Gpu),
             "cpu" => Ok(Self::Cpu),
-            o => Err(format!("unknown backend `{o}` (want auto|gpu|cpu)")),
+            o => Err(format!("unknown backend '{o}' (want auto|gpu|cpu)")),
         }
     }
 }

@@ -70,7 +70,7 @@ impl EmitterDef {
         }
         if !finite3(&self.position) || !finite3(&self.direction) {
             return Err(format!(
-                "emitter `{}`: position and direction must be finite",
+                "emitter '{}': position and direction must be finite",
                 self.name
             ));
         }
@@ -81,25 +81,25 @@ impl EmitterDef {
         );
         if d.length() < 1e-6 {
             return Err(format!(
-                "emitter `{}`: direction {:?} has zero length",
+                "emitter '{}': direction {:?} has zero length",
                 self.name, self.direction
             ));
         }
         if !(self.radius.is_finite() && self.radius > 0.0 && self.radius <= 10.0) {
             return Err(format!(
-                "emitter `{}`: radius = {} m is out of range (0, 10]",
+                "emitter '{}': radius = {} m is out of range (0, 10]",
                 self.name, self.radius
             ));
         }
         if !(self.speed.is_finite() && self.speed >= 0.0 && self.speed <= MAX_EMITTER_SPEED) {
             return Err(format!(
-                "emitter `{}`: speed = {} m/s is out of range [0, {MAX_EMITTER_SPEED}]",
+                "emitter '{}': speed = {} m/s is out of range [0, {MAX_EMITTER_SPEED}]",
                 self.name, self.speed
             ));
         }
         if !self.start.is_finite() || self.start < 0.0 {
             return Err(format!(
-                "emitter `{}`: start = {} s must be >= 0",
+                "emitter '{}': start = {} s must be >= 0",
                 self.name, self.start
             ));
         }
@@ -108,7 +108,7 @@ impl EmitterDef {
         {
             {
                 return Err(format!(
-                    "emitter `{}`: stop = {stop} s must be after start = {} s",
+                    "emitter '{}': stop = {stop} s must be after start = {} s",
                     self.name, self.start
                 ));
             }
@@ -169,11 +169,11 @@ impl SinkDef {
             return Err("sink name must not be empty".into());
         }
         if !finite3(&self.min) || !finite3(&self.max) {
-            return Err(format!("sink `{}`: corners must be finite", self.name));
+            return Err(format!("sink '{}': corners must be finite", self.name));
         }
         if (0..3).any(|a| self.min[a] >= self.max[a]) {
             return Err(format!(
-                "sink `{}`: min {:?} must be below max {:?} on every axis",
+                "sink '{}': min {:?} must be below max {:?} on every axis",
                 self.name, self.min, self.max
             ));
         }

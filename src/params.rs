@@ -179,22 +179,30 @@ pub struct ParamSpec {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
     /// No parameter of that name.
-    #[error("unknown parameter `{0}`")]
+    #[error("unknown parameter '{0}'")]
     Unknown(String),
-    /// The value has the wrong type.
-    #[error("parameter `{name}` expects {expected:?}, got {got} ({got_kind:?})")]
+    /// The value has the wrong type or, for a fixed-size array, the wrong length.
+    #[error(
+        "parameter '{name}' expects {}, got {got} ({})",
+        shape(*.expected, *.expected_len),
+        shape(*.got_kind, *.got_len)
+    )]
     WrongType {
         /// Parameter name.
         name: String,
         /// Expected kind.
         expected: ParamKind,
+        /// The number of elements a fixed-size array must have.
+        expected_len: Option<usize>,
         /// The value given.
         got: String,
         /// Its kind.
         got_kind: ParamKind,
+        /// Its number of elements, for an array.
+        got_len: Option<usize>,
     },
     /// Outside the advertised range, or not finite.
-    #[error("parameter `{name}` = {value} is out of range: allowed {range}")]
+    #[error("parameter '{name}' = {value} is out of range: allowed {range}")]
     OutOfRange {
         /// Parameter name.
         name: String,
@@ -208,7 +216,7 @@ pub enum ParamError {
     Contradiction(String),
     /// The parameter cannot change while the solver runs.
     #[error(
-        "parameter `{0}` is read-only while running; set it in the scene or at start-up, then reset"
+        "parameter '{0}' is read-only while running; set it in the scene or at start-up, then reset"
     )]
     ReadOnly(String),
 }
@@ -216,6 +224,8 @@ pub enum ParamError {
 /// Conversion between a field's Rust type and a [`ParamValue`] (used by [`param_table!`]).
 pub(crate) trait ParamField: Sized {
     const KIND: ParamKind;
+    /// The number of elements of a fixed-size array type.
+    const LEN: Option<usize> = None;
     fn to_value(&self) -> ParamValue;
     fn from_value(v: &ParamValue) -> Option<Self>;
 }
@@ -257,8 +267,20 @@ param_field!(String, String, |x| ParamValue::String(x.clone()),
     ParamValue::String(s) => Some(s.clone()));
 param_field!(Vec<String>, StringArray, |x| ParamValue::StringArray(x.clone()),
     ParamValue::StringArray(a) => Some(a.clone()));
-param_field!([f64; 3], DoubleArray, |x| ParamValue::DoubleArray(x.to_vec()),
-    ParamValue::DoubleArray(a) if a.len() == 3 => Some([a[0], a[1], a[2]]));
+/// A 3-vector: a `float64[]` of exactly 3 elements.
+impl ParamField for [f64; 3] {
+    const KIND: ParamKind = ParamKind::DoubleArray;
+    const LEN: Option<usize> = Some(3);
+    fn to_value(&self) -> ParamValue {
+        ParamValue::DoubleArray(self.to_vec())
+    }
+    fn from_value(v: &ParamValue) -> Option<Self> {
+        match v {
+            ParamValue::DoubleArray(a) if a.len() == 3 => Some([a[0], a[1], a[2]]),
+            _ => None,
+        }
+    }
+}
 
 /// The solver method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -399,7 +421,7 @@ macro_rules! param_table {
             ) -> Result<(), $crate::params::ParamError> {
                 $( if name == $crate::params::param_name!($field $($pname)?) {
                     self.$field = <$ty as $crate::params::ParamField>::from_value(value)
-                        .ok_or_else(|| $crate::params::ParamError::wrong_type(name, <$ty as $crate::params::ParamField>::KIND, value))?;
+                        .ok_or_else(|| $crate::params::ParamError::wrong_type(name, <$ty as $crate::params::ParamField>::KIND, <$ty as $crate::params::ParamField>::LEN, value))?;
                     return Ok(());
                 } )*
                 Err($crate::params::ParamError::Unknown(name.to_string()))
@@ -472,14 +494,35 @@ param_table! {
     }
 }
 
+/// A kind as an error names it: `DoubleArray of 3 elements` where the length matters.
+fn shape(kind: ParamKind, len: Option<usize>) -> String {
+    match len {
+        Some(1) => format!("{kind:?} of 1 element"),
+        Some(n) => format!("{kind:?} of {n} elements"),
+        None => format!("{kind:?}"),
+    }
+}
+
 impl ParamError {
-    /// The value has the wrong type for its row.
-    pub(crate) fn wrong_type(name: &str, expected: ParamKind, got: &ParamValue) -> ParamError {
+    /// The value has the wrong type for its row (a field of `expected_len` elements when fixed).
+    pub(crate) fn wrong_type(
+        name: &str,
+        expected: ParamKind,
+        expected_len: Option<usize>,
+        got: &ParamValue,
+    ) -> ParamError {
+        let got_len = match got {
+            ParamValue::DoubleArray(a) => Some(a.len()),
+            ParamValue::StringArray(a) => Some(a.len()),
+            _ => None,
+        };
         ParamError::WrongType {
             name: name.to_string(),
             expected,
+            expected_len,
             got: got.to_string(),
             got_kind: got.kind(),
+            got_len: expected_len.and(got_len),
         }
     }
 

@@ -32,7 +32,7 @@ pub enum SceneError {
         line: Option<usize>,
     },
     /// A value is well-formed but not acceptable.
-    #[error("scene file: `{key}`: {message}")]
+    #[error("scene file: '{key}': {message}")]
     Invalid {
         /// The offending key path, e.g. `fluid_blocks[0].max`.
         key: String,
@@ -40,7 +40,7 @@ pub enum SceneError {
         message: String,
     },
     /// The file could not be read.
-    #[error("scene file `{path}`: {source}")]
+    #[error("scene file '{path}': {source}")]
     Io {
         /// Path.
         path: String,
@@ -398,7 +398,7 @@ impl Scene {
             if !names.insert(e.name.clone()) {
                 return Err(invalid(
                     format!("emitters[{i}].name"),
-                    format!("duplicate name `{}`", e.name),
+                    format!("duplicate name '{}'", e.name),
                 ));
             }
             if !inside(v3(&e.position), dmin, dmax) {
@@ -414,7 +414,7 @@ impl Scene {
             if !snames.insert(s.name.clone()) {
                 return Err(invalid(
                     format!("sinks[{i}].name"),
-                    format!("duplicate name `{}`", s.name),
+                    format!("duplicate name '{}'", s.name),
                 ));
             }
         }

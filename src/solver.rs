@@ -362,7 +362,7 @@ impl Simulation {
         let p = def.pos();
         if !(p.cmpge(dmin).all() && p.cmple(dmax).all()) {
             return Err(SolverError::Invalid(format!(
-                "emitter `{}`: position {:?} is outside the domain",
+                "emitter '{}': position {:?} is outside the domain",
                 def.name, def.position
             )));
         }

@@ -246,6 +246,14 @@ fn bad_parameters_are_rejected_with_name_value_and_range_and_change_nothing() {
         p.set("nope", &ParamValue::Bool(true)),
         Err(ParamError::Unknown(_))
     ));
+    // a 3-vector of the wrong length says so, instead of "expects DoubleArray, got … (DoubleArray)"
+    let e = p
+        .set("gravity", &ParamValue::DoubleArray(vec![0.0, -9.81]))
+        .expect_err("length");
+    assert_eq!(
+        e.to_string(),
+        "parameter 'gravity' expects DoubleArray of 3 elements, got [0.0, -9.81] (DoubleArray of 2 elements)"
+    );
     assert!(matches!(
         p.set("solver", &ParamValue::String("sph".into())),
         Err(ParamError::OutOfRange { .. })

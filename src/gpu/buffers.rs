@@ -72,7 +72,7 @@ impl Buffers {
          -> GpuResult<wgpu::Buffer> {
             if usage.contains(wgpu::BufferUsages::STORAGE) && bytes > max_bind {
                 return Err(GpuError::Capacity(format!(
-                    "`sph.{name}` needs {bytes} bytes, over the adapter's storage binding limit {max_bind}"
+                    "'sph.{name}' needs {bytes} bytes, over the adapter's storage binding limit {max_bind}"
                 )));
             }
             ctx.create_buffer(&format!("sph.{name}"), bytes, usage)

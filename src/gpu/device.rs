@@ -29,7 +29,7 @@ impl FromStr for AdapterPolicy {
             "gpu" => Ok(Self::Gpu),
             "cpu" => Ok(Self::Cpu),
             other => Err(format!(
-                "unknown adapter policy `{other}` (want auto|gpu|cpu)"
+                "unknown adapter policy '{other}' (want auto|gpu|cpu)"
             )),
         }
     }
@@ -399,7 +399,7 @@ impl GpuContext {
         let max = self.report.limits.max_buffer_size;
         if size > max {
             return Err(GpuError::Capacity(format!(
-                "buffer `{label}` needs {size} bytes, device max is {max}"
+                "buffer '{label}' needs {size} bytes, device max is {max}"
             )));
         }
         // wgpu requires a non-zero size multiple of 4 for mapping/copies; round up.

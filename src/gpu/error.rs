@@ -50,7 +50,7 @@ pub enum GpuError {
         source: wgpu::RequestDeviceError,
     },
     /// WGSL did not compile (parse or validation). Carries the compiler's messages.
-    #[error("shader `{label}` failed to compile:\n{}", fmt_messages(.messages))]
+    #[error("shader '{label}' failed to compile:\n{}", fmt_messages(.messages))]
     ShaderCompile {
         /// The wgpu label, `sph.<stage>`.
         label: String,
@@ -58,7 +58,7 @@ pub enum GpuError {
         messages: Vec<ShaderMessage>,
     },
     /// A validation error captured by an error scope around a named operation.
-    #[error("validation error in `{label}`: {message}")]
+    #[error("validation error in '{label}': {message}")]
     Validation {
         /// The label of the object or operation.
         label: String,
@@ -66,7 +66,7 @@ pub enum GpuError {
         message: String,
     },
     /// An out-of-memory error captured by an error scope.
-    #[error("out of GPU memory in `{label}`: {message}")]
+    #[error("out of GPU memory in '{label}': {message}")]
     OutOfMemory {
         /// The label of the object or operation.
         label: String,
@@ -74,7 +74,7 @@ pub enum GpuError {
         message: String,
     },
     /// An internal error captured by an error scope.
-    #[error("internal GPU error in `{label}`: {message}")]
+    #[error("internal GPU error in '{label}': {message}")]
     Internal {
         /// The label of the object or operation.
         label: String,
@@ -96,7 +96,7 @@ pub enum GpuError {
     #[error("device poll failed: {0}")]
     Poll(#[from] wgpu::PollError),
     /// Mapping a buffer for readback failed.
-    #[error("buffer map failed for `{label}`: {message}")]
+    #[error("buffer map failed for '{label}': {message}")]
     Map {
         /// The label of the buffer.
         label: String,
@@ -107,7 +107,7 @@ pub enum GpuError {
     #[error("capacity exceeded: {0}")]
     Capacity(String),
     /// The WGSL of a shared struct could not be reflected (naga).
-    #[error("reflection of `{name}` failed: {message}")]
+    #[error("reflection of '{name}' failed: {message}")]
     Reflection {
         /// Struct or file name.
         name: String,

@@ -153,7 +153,7 @@ impl NodeStore {
         let (lo, hi) = self.domain;
         if (0..3).any(|a| e.position[a] < lo[a] || e.position[a] > hi[a]) {
             return Err(format!(
-                "emitter `{}`: position {:?} is outside the domain {lo:?} .. {hi:?}",
+                "emitter '{}': position {:?} is outside the domain {lo:?} .. {hi:?}",
                 e.name, e.position
             ));
         }
