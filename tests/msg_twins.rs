@@ -492,3 +492,40 @@ fn standard_twins_match_installed_msgs() {
         msgs::DescribeParametersResponse
     );
 }
+
+/// rosidl reads the first `[...]` of a field's trailing comment as its unit and cuts it out of
+/// the comment (`ros2 interface show` printed "unique name (+)" for "unique name
+/// ([A-Za-z0-9_]+)"), so in `msg/` that first group must be a unit.
+#[test]
+fn msg_comments_keep_their_brackets_for_units() {
+    const UNITS: &[&str] = &["%", "m", "m/s", "m^2/s", "ms", "s", "Hz", "Pa", "kg/m^3"];
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("msg");
+    let mut seen = 0;
+    for dir in ["msg", "srv"] {
+        for entry in std::fs::read_dir(root.join(dir)).expect("msg dir") {
+            let path = entry.expect("entry").path();
+            let text = std::fs::read_to_string(&path).expect("read");
+            for (k, line) in text.lines().enumerate() {
+                let code = line.trim_start();
+                if code.starts_with('#') || code.is_empty() {
+                    continue;
+                }
+                let Some((_, comment)) = line.split_once('#') else {
+                    continue;
+                };
+                seen += 1;
+                if let Some(open) = comment.find('[') {
+                    let close = comment[open..].find(']').map(|c| open + c);
+                    let unit = close.map(|c| &comment[open + 1..c]);
+                    assert!(
+                        unit.is_some_and(|u| UNITS.contains(&u)),
+                        "{}:{}: the first [...] of a field comment is read as its unit: {comment:?}",
+                        path.display(),
+                        k + 1
+                    );
+                }
+            }
+        }
+    }
+    assert!(seen > 10, "field comments found: {seen}");
+}

@@ -1,6 +1,6 @@
 # A nozzle emitter: a disc that emits layers of particles along its direction.
 # Also reachable as parameters emitters.<name>.position, .direction, ... (see the README).
-string name                  # unique name ([A-Za-z0-9_]+)
+string name                  # unique name: letters, digits and _, not starting with a digit
 float64[3] position          # disc centre [m], inside the domain
 float64[3] direction         # emission direction (normalised on use; not zero)
 float64 radius               # disc radius [m], (0, 10]
