@@ -6,12 +6,17 @@ use sph_fluid::ros::{args::Severity, logging, node};
 
 fn main() -> std::process::ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
-    // Logging first (stderr until the node exists), at --log-level if it parses.
-    let level = sph_fluid::ros::args::RosArgs::parse(argv.clone(), node::NODE_NAME)
-        .ok()
+    // Logging first (stderr until the node exists), at --log-level if it parses, under the node's
+    // final name (namespace included) from the first line on.
+    let ros = sph_fluid::ros::args::RosArgs::parse(argv.clone(), node::NODE_NAME).ok();
+    let level = ros
+        .as_ref()
         .and_then(|a| a.log_level)
         .unwrap_or(Severity::Info);
     logging::init(level);
+    if let Some(name) = ros.and_then(|a| node::node_name(&a, node::NODE_NAME).ok()) {
+        logging::set_name(node::logger_name(&name));
+    }
     let cfg = match node::configure(argv) {
         Ok(c) => c,
         Err(node::NodeError::Help(text)) => {

@@ -11,11 +11,15 @@ use ros2_client::{NodeLoggingHandle, log::LogLevel, rosout::RosoutRaw};
 use crate::ros::args::Severity;
 
 struct RosLogger {
-    target: OnceLock<(NodeLoggingHandle, String)>,
+    /// rcl's logger name, once the node's name is known (before that, the default node name).
+    name: OnceLock<String>,
+    /// The node's `/rosout` handle, once the node exists.
+    handle: OnceLock<NodeLoggingHandle>,
 }
 
 static LOGGER: RosLogger = RosLogger {
-    target: OnceLock::new(),
+    name: OnceLock::new(),
+    handle: OnceLock::new(),
 };
 
 fn level_of(s: Severity) -> log::LevelFilter {
@@ -34,9 +38,16 @@ pub fn init(level: Severity) {
     log::set_max_level(level_of(level));
 }
 
+/// Names every record from now on by rcl's logger name (`ns.node`), on stderr and `/rosout`
+/// alike; the first name set stays.
+pub fn set_name(logger_name: String) {
+    let _ = LOGGER.name.set(logger_name);
+}
+
 /// Starts sending records to `/rosout` through the node's handle, under rcl's logger name.
 pub fn attach(handle: NodeLoggingHandle, logger_name: String) {
-    let _ = LOGGER.target.set((handle, logger_name));
+    set_name(logger_name);
+    let _ = LOGGER.handle.set(handle);
 }
 
 impl log::Log for RosLogger {
@@ -68,12 +79,12 @@ impl log::Log for RosLogger {
                 return;
             }
         }
-        let name = self.target.get().map_or("sph_fluid", |(_, n)| n.as_str());
+        let name = self.name.get().map_or("sph_fluid", String::as_str);
         eprintln!("[{}] [{name}]: {msg}", r.level());
         if !ours {
             return;
         }
-        if let Some((handle, name)) = self.target.get() {
+        if let Some(handle) = self.handle.get() {
             let level = match r.level() {
                 log::Level::Error => LogLevel::Error,
                 log::Level::Warn => LogLevel::Warn,

@@ -3,6 +3,7 @@
   ros__parameters:
     frame_id: map
     publish_rate: 20.0
+    robot_radius: 0.3   # another node's key in a shared file: warned about and ignored
 /sim/fluid:
   ros__parameters:
     viscosity: 0.002

@@ -3,6 +3,8 @@
 the graph shows /sim/fluid, clouds come on /sim/fluid/particles, stats on the remapped
 /custom/stats, services under /sim/fluid/, and the params file's `/**` and `/sim/fluid` blocks
 apply while the `sph_fluid` and `other_node` blocks do not."""
+import os
+import re
 import time
 
 from rclpy.parameter_client import AsyncParameterClient
@@ -49,5 +51,8 @@ spin_for(node, 3.0)
 ts = [t for t, _ in clouds[n0:]]
 rate = (len(ts) - 1) / (ts[-1] - ts[0]) if len(ts) > 2 else 0
 check(18.0 <= rate <= 22.0, f"publish_rate 20 Hz from the params file takes effect ({rate:.1f} Hz)")
+with open(os.environ["NODE_LOG"]) as f:
+    names = {m.group(1) for m in re.finditer(r"^\[(?:INFO|WARN|ERROR|DEBUG)\] \[([^\]]+)\]", f.read(), re.M)}
+check(names == {"sim.fluid"}, f"every console line is under rcl's logger name sim.fluid ({names})")
 node.destroy_node()
 finish()
