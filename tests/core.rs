@@ -519,16 +519,60 @@ fn every_shipped_scene_loads_and_steps() {
 }
 
 #[test]
-fn the_readme_documents_every_parameter() {
-    let readme =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
+fn the_parameter_reference_documents_every_parameter() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/parameters.md"))
+        .expect("docs/parameters.md");
     for p in sph_fluid::params::FLUID_PARAMS {
         assert!(
-            readme.contains(&format!("| `{}` |", p.name)),
-            "README lacks parameter `{}`",
+            doc.contains(&format!("| `{}` |", p.name)),
+            "docs/parameters.md lacks parameter `{}`",
             p.name
         );
     }
+}
+
+/// The README is a user's map of at most 300 lines, and no Markdown link in it or in `docs/`
+/// points at a file that is not in the repository (web links are not checked).
+#[test]
+fn the_readme_is_short_and_every_local_link_resolves() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README");
+    let lines = readme.lines().count();
+    assert!(lines <= 300, "README.md has {lines} lines (at most 300)");
+    let mut files = vec![root.join("README.md")];
+    let mut dirs = vec![root.join("docs")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).expect("docs") {
+            let p = e.expect("entry").path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "md") {
+                files.push(p);
+            }
+        }
+    }
+    let mut checked = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).expect("read");
+        let mut rest = text.as_str();
+        while let Some(k) = rest.find("](") {
+            rest = &rest[k + 2..];
+            let Some(end) = rest.find(')') else { break };
+            let target = rest[..end].split('#').next().unwrap_or("");
+            rest = &rest[end..];
+            if target.is_empty() || target.contains("://") || target.starts_with("mailto:") {
+                continue;
+            }
+            let path = f.parent().expect("dir").join(target);
+            assert!(
+                path.exists(),
+                "{}: the link `{target}` points at no file in the repository",
+                f.display()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "local links checked: {checked}");
 }
 
 #[test]

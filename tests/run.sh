@@ -2,8 +2,11 @@
 # The test command (README, CI): installs what the tests need, then the same checks as locally.
 # Idempotent; runs as root on a fresh Debian machine (CI) or a developer's.
 #
-#   tests/run.sh            everything
+#   tests/run.sh                everything (what CI runs)
 #   tests/run.sh --no-install   skip the install steps (they are quick when already done)
+#   tests/run.sh --quick        the checks, the unit and parity tests and three interop cases,
+#                               without the long validations, interop suite and stress runs
+#   (the flags combine: tests/run.sh --no-install --quick)
 #
 # Install steps are separate functions, one per concern, so other parts of the project (e.g. the
 # GPU backend's lavapipe) add theirs beside them.
@@ -90,15 +93,36 @@ run_tests() {
 # the GPU tests run on lavapipe: WGPU_BACKEND=vulkan, SPH_REQUIRE_GPU=1 (a missing adapter fails)
 source tests/gpu_env.sh
 
+run_quick_tests() {
+  step "quick: unit, core, parameters, messages, module map, GPU layout and parity on lavapipe"
+  cargo test --release -p sph_fluid --lib --test core --test params_yaml --test msg_twins \
+    --test modules --test gpu_layout --test gpu_stages
+  step "quick: three interop cases against rclpy (cloud, parameters, SIGINT)"
+  cargo test --release -p sph_fluid --test interop -- cloud_from_the_default_node \
+    parameters_list_get_set_describe sigint_ends_the_node_during_a_step
+}
+
 main() {
-  if [[ "${1:-}" != --no-install ]]; then
+  local install=1 quick=0
+  for a in "$@"; do
+    case $a in
+      --no-install) install=0 ;;
+      --quick) quick=1 ;;
+      *) echo "usage: tests/run.sh [--no-install] [--quick]" >&2; exit 2 ;;
+    esac
+  done
+  if [[ $install == 1 ]]; then
     install_gpu
     install_ros_system_packages
     install_ros_venv
     build_ros_msgs
   fi
   run_checks
-  run_tests
+  if [[ $quick == 1 ]]; then
+    run_quick_tests
+  else
+    run_tests
+  fi
 }
 
 main "$@"
