@@ -42,6 +42,9 @@ pub struct BackendReport {
     pub meas_max: f32,
     /// False when NaN/Inf appeared.
     pub finite: bool,
+    /// The step stopped early because [`StepInput::interrupt`] was raised (CPU backend: at the
+    /// next pass or solve iteration); its state is partial and must be restored.
+    pub interrupted: bool,
 }
 
 /// Solver-loop settings of one step.
@@ -173,6 +176,16 @@ pub struct StepInput<'a> {
     pub sinks: &'a [SinkDef],
     /// Nozzle candidates (position, velocity) due this step.
     pub candidates: &'a [(Vec3, Vec3)],
+    /// Raised when a command (pause, reset, stop) should not wait for the step to end.
+    pub interrupt: Option<&'a std::sync::atomic::AtomicBool>,
+}
+
+impl StepInput<'_> {
+    /// Whether the step has been asked to stop early.
+    pub fn interrupted(&self) -> bool {
+        self.interrupt
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+    }
 }
 
 impl<'a> StepInput<'a> {
@@ -190,6 +203,7 @@ impl<'a> StepInput<'a> {
             statics,
             sinks: &[],
             candidates: &[],
+            interrupt: None,
         }
     }
 }

@@ -85,6 +85,9 @@ pub enum SolverError {
     /// The backend failed (GPU device lost, validation error): rebuild it or fall back to CPU.
     #[error("backend failure: {0}")]
     Backend(String),
+    /// The step was interrupted ([`Simulation::interrupter`]); the state is the one before it.
+    #[error("the step was interrupted")]
+    Interrupted,
 }
 
 /// The simulation: parameters, emitters, sinks, time, rollback and a backend.
@@ -112,6 +115,8 @@ pub struct Simulation {
     v_est: f64,
     /// The recipe of the last step (its emitters: candidates were due).
     last_recipe: Option<Recipe>,
+    /// Raised by another thread to stop the running step early (see [`Simulation::interrupter`]).
+    interrupt: std::sync::Arc<std::sync::atomic::AtomicBool>,
     /// DFSPH iterations (divergence, density) of the last step.
     last_iters: (u32, u32),
     /// Lifetime totals.
@@ -198,6 +203,7 @@ impl Simulation {
             seed_k: 0.0,
             v_est: 0.0,
             last_recipe: None,
+            interrupt: Default::default(),
             last_iters: (0, 0),
             scene,
             params,
@@ -561,6 +567,11 @@ impl Simulation {
             if let Some(e) = self.backend.take_error() {
                 return Err(SolverError::Backend(e));
             }
+            if rep.interrupted {
+                self.backend.restore_saved();
+                self.emitters = saved_emitters;
+                return Err(SolverError::Interrupted);
+            }
             if rep.finite && (rep.v_max as f64) <= self.blowup_speed() {
                 self.t += dt;
                 self.steps += 1;
@@ -684,9 +695,18 @@ impl Simulation {
             statics: &self.statics,
             sinks: &self.sinks,
             candidates: &candidates,
+            interrupt: Some(&self.interrupt),
         });
         self.last_recipe = Some(recipe);
         rep
+    }
+
+    /// A flag another thread raises to stop the running step early: the CPU backend stops at its
+    /// next pass or solve iteration, [`Simulation::step`] restores the state from before the step
+    /// and returns [`SolverError::Interrupted`] (the GPU backend's steps are not interrupted). The
+    /// raiser clears it once it has done what it interrupted for.
+    pub fn interrupter(&self) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+        self.interrupt.clone()
     }
 
     /// The recipe of the last step (`None` before the first step).

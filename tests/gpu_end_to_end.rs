@@ -384,6 +384,7 @@ fn check_dispatches(minimal: bool, cand: &[(Vec3, Vec3)]) -> Vec<(Pass, Stage)> 
         statics: &statics,
         sinks: &sinks,
         candidates: cand,
+        interrupt: None,
     });
     let trace = gpu.last_dispatches().to_vec();
     for (pass, stage) in &trace {

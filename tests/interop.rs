@@ -92,6 +92,18 @@ fn sigterm_ends_the_node_during_a_step() {
     );
 }
 
+/// pause and reset answer within 100 ms in the middle of a long step (the default scene on the
+/// CPU backend): the step is interrupted at its next pass and taken again after the command.
+#[test]
+fn pause_and_reset_answer_during_a_step() {
+    case(
+        123,
+        "test_control_latency.py",
+        "/sph_fluid",
+        &["--ros-args", "-p", "backend:=cpu"],
+    );
+}
+
 #[test]
 fn stats_and_diagnostics() {
     case(102, "test_stats.py", "/sph_fluid", LIGHT);

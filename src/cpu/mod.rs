@@ -198,7 +198,8 @@ impl CpuSolver {
         density::density(&ctx, &self.p.id, &mut self.density, &mut self.nbr);
     }
 
-    /// One full step: interprets `input.recipe` pass by pass.
+    /// One full step: interprets `input.recipe` pass by pass; stops early, with
+    /// `rep.interrupted`, when `input.interrupt` is raised before a pass or a solve iteration.
     pub fn step_impl(&mut self, input: &StepInput<'_>) -> BackendReport {
         let mut u = *input.u;
         u.n = self.p.n as u32;
@@ -207,6 +208,10 @@ impl CpuSolver {
             ..Default::default()
         };
         for pass in &input.recipe.passes {
+            if rep.interrupted || input.interrupted() {
+                rep.interrupted = true;
+                break;
+            }
             self.run(&u, *pass, input, &mut rep);
         }
         rep
@@ -434,6 +439,10 @@ impl CpuSolver {
         });
         let mut it = 0;
         loop {
+            if input.interrupted() {
+                rep.interrupted = true;
+                return;
+            }
             self.iter = it;
             for &pass in body {
                 self.run(u, pass, input, rep);

@@ -470,6 +470,8 @@ impl GpuSolver {
             meas_err: f64::from(c.meas_err),
             meas_max: f32::from_bits(c.meas_max_bits),
             finite: c.nonfinite == 0 && v_max.is_finite(),
+            // a GPU step runs to its end (StepInput::interrupt is a CPU-backend feature)
+            interrupted: false,
         })
     }
 

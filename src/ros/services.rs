@@ -8,7 +8,6 @@
 //! parameter table, so `/parameter_events` and `emitters.<name>.*` stay the single truth.
 
 use std::future::Future;
-use std::sync::mpsc::Sender;
 
 use futures::StreamExt;
 use ros2_client::{Node, Server};
@@ -19,7 +18,7 @@ use crate::ros::msgs::{
     TriggerRequest, TriggerResponse,
 };
 use crate::ros::parameters::{ParameterHandle, SetupError, create_private_server, to_wire};
-use crate::ros::solver_thread::Command;
+use crate::ros::solver_thread::{Command, Commands};
 use crate::ros::store::{NodeStore, emitter_batch, emitter_to_msg};
 
 /// The services. Spawn [`ControlServices::serve`].
@@ -29,7 +28,7 @@ pub struct ControlServices {
     set_emitter: Server<SetEmitterRequest, SetEmitterResponse>,
     remove_emitter: Server<RemoveEmitterRequest, RemoveEmitterResponse>,
     list_emitters: Server<ListEmittersRequest, ListEmittersResponse>,
-    solver: Sender<Command>,
+    solver: Commands,
     params: ParameterHandle<NodeStore>,
 }
 
@@ -55,14 +54,15 @@ where
     }
 }
 
-/// Sends a command that carries a reply and waits for the solver's answer.
+/// Sends a command that carries a reply, interrupting the running step, and waits for the
+/// solver's answer.
 async fn ask(
-    solver: &Sender<Command>,
+    solver: &Commands,
     make: impl FnOnce(crate::ros::solver_thread::Reply) -> Command,
 ) -> Result<String, String> {
     let (tx, rx) = tokio::sync::oneshot::channel();
     solver
-        .send(make(tx))
+        .send_now(make(tx))
         .map_err(|_| "the solver thread has stopped".to_string())?;
     rx.await
         .map_err(|_| "the solver thread dropped the request".to_string())?
@@ -72,7 +72,7 @@ impl ControlServices {
     /// Creates the servers.
     pub fn new(
         node: &mut Node,
-        solver: Sender<Command>,
+        solver: Commands,
         params: ParameterHandle<NodeStore>,
     ) -> Result<Self, SetupError> {
         Ok(ControlServices {

@@ -10,12 +10,13 @@
 //! Reads: [`Command`]s. Writes: snapshots. Never touches DDS.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError};
 use std::time::{Duration, Instant};
 
 use crate::backend::Frame;
 use crate::ros::store::{Effect, NodeSettings};
-use crate::solver::{Simulation, StepStats};
+use crate::solver::{Simulation, SolverError, StepStats};
 
 /// A reply to a control command: Ok(message) or Err(reason).
 pub type Reply = tokio::sync::oneshot::Sender<Result<String, String>>;
@@ -31,6 +32,30 @@ pub enum Command {
     Pause(bool, Reply),
     /// End the thread.
     Stop,
+}
+
+/// The way in to the solver thread: a channel of [`Command`]s, and the simulation's interrupt
+/// flag, so that a command that must not wait (pause, reset, stop) stops the running step at its
+/// next pass (CPU backend) instead of after it.
+#[derive(Debug, Clone)]
+pub struct Commands {
+    tx: std::sync::mpsc::Sender<Command>,
+    interrupt: Arc<AtomicBool>,
+}
+
+impl Commands {
+    /// Queues a command for the next point between steps (parameter effects).
+    pub fn send(&self, c: Command) -> Result<(), std::sync::mpsc::SendError<Command>> {
+        self.tx.send(c)
+    }
+
+    /// Queues a command and interrupts the running step, which is rolled back to its start and
+    /// taken again after the command.
+    pub fn send_now(&self, c: Command) -> Result<(), std::sync::mpsc::SendError<Command>> {
+        self.tx.send(c)?;
+        self.interrupt.store(true, Ordering::Relaxed);
+        Ok(())
+    }
 }
 
 /// The latest state, as the publisher sees it.
@@ -72,6 +97,8 @@ pub struct Snapshot {
 struct Loop {
     sim: Simulation,
     rx: Receiver<Command>,
+    /// The simulation's interrupt flag, cleared before the commands that raised it are taken.
+    interrupt: Arc<AtomicBool>,
     tx: tokio::sync::watch::Sender<Arc<Snapshot>>,
     period: Duration,
     paused: bool,
@@ -186,6 +213,7 @@ impl Loop {
 
     /// Drains pending commands; false means stop.
     fn drain(&mut self) -> bool {
+        self.interrupt.store(false, Ordering::Relaxed);
         loop {
             match self.rx.try_recv() {
                 Ok(c) => {
@@ -249,6 +277,8 @@ impl Loop {
                     }
                     match self.sim.step() {
                         Ok(st) => self.last = st,
+                        // a command is waiting; the step is rolled back and taken again after it
+                        Err(SolverError::Interrupted) => {}
                         Err(e) => {
                             let msg =
                                 format!("solver stopped at t = {:.4} s: {e}", self.sim.time());
@@ -303,7 +333,7 @@ fn period(hz: f64) -> Duration {
 /// Handle of the running solver thread.
 pub struct SolverThread {
     /// Commands in.
-    pub commands: std::sync::mpsc::Sender<Command>,
+    pub commands: Commands,
     /// Snapshots out.
     pub snapshots: tokio::sync::watch::Receiver<Arc<Snapshot>>,
     join: Option<std::thread::JoinHandle<()>>,
@@ -316,6 +346,11 @@ impl SolverThread {
     pub fn spawn(sim: Simulation, settings: &NodeSettings) -> std::io::Result<SolverThread> {
         let (rate_hz, threads) = (settings.publish_rate, settings.threads());
         let (ctx, rx) = std::sync::mpsc::channel();
+        let interrupt = sim.interrupter();
+        let commands = Commands {
+            tx: ctx,
+            interrupt: interrupt.clone(),
+        };
         let (tx, snapshots) = tokio::sync::watch::channel(Arc::new(Snapshot::default()));
         let join = std::thread::Builder::new()
             .name("sph-solver".into())
@@ -323,6 +358,7 @@ impl SolverThread {
                 let mut lp = Loop {
                     sim,
                     rx,
+                    interrupt,
                     tx,
                     period: period(rate_hz),
                     paused: false,
@@ -347,7 +383,7 @@ impl SolverThread {
                 }
             })?;
         Ok(SolverThread {
-            commands: ctx,
+            commands,
             snapshots,
             join: Some(join),
         })
@@ -357,7 +393,7 @@ impl SolverThread {
     /// `patience`; a step still running then is left to end with the process (nothing of it is
     /// kept: the bag and the last frame are already out), so shutdown never waits for a long step.
     pub fn stop(mut self, patience: Duration) {
-        let _ = self.commands.send(Command::Stop);
+        let _ = self.commands.send_now(Command::Stop);
         let Some(j) = self.join.take() else {
             return;
         };
