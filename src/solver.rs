@@ -541,9 +541,13 @@ impl Simulation {
                 dt = dt.min(0.25 * (h / a).sqrt());
             }
         }
+        // The explicit viscous limit dt ≤ 0.125 ℓ²/ν (Morris 1997) is written for the kernel's
+        // smoothing length ℓ, half our support h (= dp). With h in its place the step was 4× too
+        // long: ν = 1 m²/s blew up in the first steps and kept rolling back.
         let nu = self.effective_viscosity();
         if nu > 0.0 {
-            dt = dt.min(0.125 * h * h / nu);
+            let l = 0.5 * h;
+            dt = dt.min(0.125 * l * l / nu);
         }
         dt.max(p.dt_min)
     }

@@ -683,3 +683,30 @@ fn the_measured_density_error_is_the_compression_of_the_step_density() {
         assert_eq!(t.measured_density_error_max_pct, max);
     }
 }
+
+/// The largest viscosity the parameter table allows (1 m²/s) runs without a rollback, on every
+/// method: the explicit viscous limit on dt uses the kernel's smoothing length (half the
+/// support). With the support in its place the step was 4× too long, and ν = 1 rolled back
+/// over and over (the node halved dt 22 times and never recovered).
+#[test]
+fn the_largest_viscosity_in_range_runs_without_rollbacks() {
+    let max = match FluidParams::spec("viscosity").map(|s| &s.range) {
+        Some(sph_fluid::params::ParamRange::Float { max, .. }) => *max,
+        other => panic!("viscosity's range: {other:?}"),
+    };
+    for solver in ["dfsph", "wcsph", "seed"] {
+        let mut sim = Simulation::new(tiny_dam());
+        sim.set_params(&[
+            ("solver".into(), ParamValue::String(solver.into())),
+            ("viscosity".into(), ParamValue::Double(max)),
+        ])
+        .expect("in range");
+        for _ in 0..150 {
+            sim.step().expect("steps");
+        }
+        assert_eq!(
+            sim.totals.rollbacks, 0,
+            "{solver} at viscosity {max} m^2/s rolled back"
+        );
+    }
+}
