@@ -705,6 +705,14 @@ impl Simulation {
         rep
     }
 
+    /// Forgets the time-step reductions of past rollbacks and iteration caps (after the
+    /// parameters that caused them were taken back).
+    pub fn restart_time_step(&mut self) {
+        self.dt_factor = 1.0;
+        self.iter_factor = 1.0;
+        self.good_steps = 0;
+    }
+
     /// A flag another thread raises to stop the running step early: the CPU backend stops at its
     /// next pass or solve iteration, [`Simulation::step`] restores the state from before the step
     /// and returns [`SolverError::Interrupted`] (the GPU backend's steps are not interrupted). The

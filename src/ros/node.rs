@@ -132,7 +132,7 @@ fn serve_parameters(
     context: &Context,
     cfg: Config,
     clock: &NodeClock,
-    solver: &SolverThread,
+    solver: &mut SolverThread,
 ) -> Result<watch::Receiver<NodeSettings>, NodeError> {
     let (settings_tx, settings_rx) = watch::channel(cfg.table.store().node.clone());
     let to_solver = solver.commands.clone();
@@ -154,6 +154,15 @@ fn serve_parameters(
             }),
         },
     )?;
+    if let Some(mut reverts) = solver.reverts.take() {
+        // what the solver took back becomes the parameters' value again (and an event)
+        let store = params.clone();
+        tokio::spawn(async move {
+            while let Some(p) = reverts.recv().await {
+                store.update(|s| s.revert_fluid(p));
+            }
+        });
+    }
     let control = ControlServices::new(node, solver.commands.clone(), params)?;
     tokio::spawn(param_server.serve());
     tokio::spawn(control.serve());
@@ -297,7 +306,7 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
         cfg.scene.positions.len(),
         settings.threads()
     );
-    let solver = start_solver(cfg.scene.clone(), &settings)?;
+    let mut solver = start_solver(cfg.scene.clone(), &settings)?;
     let (context, mut node) = join_dds(&cfg)?;
     let pubs = Publishers::create(&mut node, &cfg.ros, &ns, &settings)?;
     let clock = NodeClock::default();
@@ -305,7 +314,7 @@ pub async fn run(cfg: Config) -> Result<(), NodeError> {
     if !settings.publish_clock {
         tokio::spawn(clock.subscribe(&mut node)?);
     }
-    let settings_rx = serve_parameters(&mut node, &context, cfg, &clock, &solver)?;
+    let settings_rx = serve_parameters(&mut node, &context, cfg, &clock, &mut solver)?;
     let spinner = node.spinner().map_err(dds("spinner"))?;
     tokio::spawn(async move {
         if let Err(e) = spinner.spin().await {

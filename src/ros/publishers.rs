@@ -140,6 +140,9 @@ pub fn diagnostics(s: &Snapshot, stamp: Time, node: &str) -> DiagnosticArray {
         (DiagnosticStatus::ERROR, f.clone())
     } else if s.paused {
         (DiagnosticStatus::OK, "paused".to_string())
+    } else if let Some(r) = &s.reverted {
+        // until the next reset: a value the user set did not hold
+        (DiagnosticStatus::WARN, r.clone())
     } else if !s.keeping_up {
         (
             DiagnosticStatus::WARN,

@@ -92,7 +92,14 @@ pub struct Snapshot {
     /// Wall seconds since the solver loop started or the last reset went through (the span
     /// over which `frame.t` was simulated).
     pub wall_s: f64,
+    /// The last fluid-parameter change the solver took back because it made the solver diverge
+    /// (until the next reset).
+    pub reverted: Option<String>,
 }
+
+/// Good steps after a fluid-parameter change during which a divergence is blamed on it (and the
+/// change is taken back instead of pausing the solver).
+pub const REVERT_WINDOW: u64 = 200;
 
 struct Loop {
     sim: Simulation,
@@ -108,7 +115,17 @@ struct Loop {
     keeping_up: bool,
     /// When the loop started or the last reset went through.
     since: Instant,
+    /// The fluid parameters before the latest change, and the good steps since that change
+    /// (dropped after [`REVERT_WINDOW`]).
+    before_change: Option<(crate::params::ValidParams, u64)>,
+    /// The last change taken back, for the snapshots.
+    reverted: Option<String>,
+    /// Where the parameters the solver took back go (the node's parameter store).
+    on_revert: Option<RevertSink>,
 }
+
+/// Receives the fluid parameters the solver went back to after a change made it diverge.
+pub type RevertSink = Box<dyn Fn(crate::params::ValidParams) + Send>;
 
 impl Loop {
     /// Handles one command; false means stop.
@@ -123,6 +140,8 @@ impl Loop {
                 let before = (self.sim.steps(), self.sim.len());
                 let r = self.sim.reset().map_err(|e| e.to_string()).map(|()| {
                     self.failure = None;
+                    self.reverted = None;
+                    self.before_change = None;
                     self.last = StepStats::default();
                     self.since = Instant::now();
                     format!(
@@ -162,7 +181,16 @@ impl Loop {
 
     fn apply(&mut self, e: Effect) {
         let r = match e {
-            Effect::Fluid(params) => self.sim.set_params(params).map_err(|e| e.to_string()),
+            Effect::Fluid(params) => {
+                let before = crate::params::ValidParams::new(self.sim.params().clone());
+                let r = self.sim.set_params(params).map_err(|e| e.to_string());
+                if let (Ok(()), Ok(before)) = (&r, before) {
+                    // blame a divergence on the oldest change not yet proven by good steps
+                    let keep = self.before_change.take().map(|(b, _)| b);
+                    self.before_change = Some((keep.unwrap_or(before), 0));
+                }
+                r
+            }
             Effect::SetEmitter(def) => self.sim.set_emitter(def).map_err(|e| e.to_string()),
             Effect::RemoveEmitter(name) => {
                 self.sim.remove_emitter(&name);
@@ -181,6 +209,44 @@ impl Loop {
         if let Err(e) = r {
             // The node validated the change against the same rules; this is a bug, say so.
             log::error!("the solver refused a change the node had accepted: {e}");
+        }
+    }
+
+    /// A divergence soon after a fluid-parameter change: goes back to the parameters from before
+    /// it (the state is the last good one: the step's rollbacks restored it), restarts the time
+    /// step, tells the node's parameter store, and says so.
+    fn take_back(&mut self, e: &SolverError) {
+        let Some((before, _)) = self.before_change.take() else {
+            return;
+        };
+        let now = self.sim.params().clone();
+        let changed: Vec<String> = crate::params::FLUID_PARAMS
+            .iter()
+            .filter_map(|spec| {
+                let (a, b) = (now.get(spec.name)?, before.get(spec.name)?);
+                (a != b).then(|| format!("{} {a} -> {b}", spec.name))
+            })
+            .collect();
+        let msg = format!(
+            "the parameter change before t = {:.4} s made the solver diverge ({e}); took it back: {}",
+            self.sim.time(),
+            changed.join(", ")
+        );
+        match self.sim.set_params(before.clone()) {
+            Ok(()) => {
+                self.sim.restart_time_step();
+                log::warn!("{msg}");
+                self.reverted = Some(msg);
+                if let Some(f) = &self.on_revert {
+                    f(before);
+                }
+            }
+            Err(err) => {
+                let msg = format!("{msg}, but the old parameters were refused: {err}");
+                log::error!("{msg}; paused until reset");
+                self.failure = Some(msg);
+                self.paused = true;
+            }
         }
     }
 
@@ -207,6 +273,7 @@ impl Loop {
             viscosity,
             backend: self.sim.backend_name(),
             wall_s: self.since.elapsed().as_secs_f64(),
+            reverted: self.reverted.clone(),
         };
         self.tx.send_replace(Arc::new(snap));
     }
@@ -276,9 +343,20 @@ impl Loop {
                         self.sim.request_frame();
                     }
                     match self.sim.step() {
-                        Ok(st) => self.last = st,
+                        Ok(st) => {
+                            self.last = st;
+                            if let Some((_, good)) = &mut self.before_change {
+                                *good += 1;
+                                if *good >= REVERT_WINDOW {
+                                    self.before_change = None;
+                                }
+                            }
+                        }
                         // a command is waiting; the step is rolled back and taken again after it
                         Err(SolverError::Interrupted) => {}
+                        Err(e @ SolverError::Diverged(..)) if self.before_change.is_some() => {
+                            self.take_back(&e);
+                        }
                         Err(e) => {
                             let msg =
                                 format!("solver stopped at t = {:.4} s: {e}", self.sim.time());
@@ -336,6 +414,9 @@ pub struct SolverThread {
     pub commands: Commands,
     /// Snapshots out.
     pub snapshots: tokio::sync::watch::Receiver<Arc<Snapshot>>,
+    /// The fluid parameters the solver went back to after a change made it diverge (for the
+    /// node's parameter store; take it once).
+    pub reverts: Option<tokio::sync::mpsc::UnboundedReceiver<crate::params::ValidParams>>,
     join: Option<std::thread::JoinHandle<()>>,
 }
 
@@ -352,6 +433,11 @@ impl SolverThread {
             interrupt: interrupt.clone(),
         };
         let (tx, snapshots) = tokio::sync::watch::channel(Arc::new(Snapshot::default()));
+        let (revert_tx, reverts) = tokio::sync::mpsc::unbounded_channel();
+        let on_revert: RevertSink = Box::new(move |p| {
+            // nobody listening (tests, shutdown) is fine
+            let _ = revert_tx.send(p);
+        });
         let join = std::thread::Builder::new()
             .name("sph-solver".into())
             .spawn(move || {
@@ -367,6 +453,9 @@ impl SolverThread {
                     realtime_factor: 0.0,
                     keeping_up: true,
                     since: Instant::now(),
+                    before_change: None,
+                    reverted: None,
+                    on_revert: Some(on_revert),
                 };
                 match rayon::ThreadPoolBuilder::new()
                     .num_threads(threads.max(1))
@@ -385,6 +474,7 @@ impl SolverThread {
         Ok(SolverThread {
             commands,
             snapshots,
+            reverts: Some(reverts),
             join: Some(join),
         })
     }
@@ -506,5 +596,54 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
             s.wall_s
         );
         t.stop(Duration::from_secs(10));
+    }
+
+    /// A divergence soon after a fluid-parameter change takes the change back: the solver goes
+    /// on with the parameters from before it, unpaused, says so in its snapshots and hands the
+    /// old parameters to the node's store. (No value inside the declared ranges is known to
+    /// diverge since the viscous limit was fixed, so the divergence is the loop's input here.)
+    #[test]
+    fn a_change_that_makes_the_solver_diverge_is_taken_back() {
+        let (tx, _rx_unused) = tokio::sync::watch::channel(Arc::new(Snapshot::default()));
+        let (_ctx, rx) = std::sync::mpsc::channel();
+        let got = Arc::new(std::sync::Mutex::new(None));
+        let sink = got.clone();
+        let sim = tiny();
+        let mut lp = Loop {
+            interrupt: sim.interrupter(),
+            sim,
+            rx,
+            tx,
+            period: period(50.0),
+            paused: false,
+            failure: None,
+            last: StepStats::default(),
+            realtime_factor: 0.0,
+            keeping_up: true,
+            since: Instant::now(),
+            before_change: None,
+            reverted: None,
+            on_revert: Some(Box::new(move |p| *sink.lock().expect("lock") = Some(p))),
+        };
+        lp.sim.step().expect("a good step");
+        let mut bad = t_params();
+        bad.viscosity = 0.5;
+        bad.dt_max = 0.05;
+        lp.apply(Effect::Fluid(
+            crate::params::ValidParams::new(bad).expect("in range"),
+        ));
+        assert_eq!(lp.sim.params().viscosity, 0.5, "the change went through");
+        lp.take_back(&SolverError::Diverged(24, 1e-6));
+        assert_eq!(lp.sim.params().viscosity, t_params().viscosity);
+        assert_eq!(lp.sim.params().dt_max, t_params().dt_max);
+        let why = lp.reverted.clone().unwrap_or_default();
+        assert!(
+            why.contains("viscosity 0.5 -> ") && why.contains("dt_max 0.05 -> 0.005"),
+            "{why}"
+        );
+        assert!(!lp.paused && lp.failure.is_none());
+        let back = got.lock().expect("lock").take().expect("the store is told");
+        assert_eq!(back.viscosity, t_params().viscosity);
+        assert!(lp.before_change.is_none(), "taken back once");
     }
 }

@@ -105,6 +105,21 @@ impl NodeStore {
             .collect()
     }
 
+    /// Takes the fluid parameters back to `p` (the solver went back to them after a change made it
+    /// diverge); reports the ones that change. No effects: the solver has them already.
+    pub fn revert_fluid(&mut self, p: ValidParams) -> Outcome<Effect> {
+        let mut o = Outcome::default();
+        for spec in FLUID_PARAMS {
+            if let (Some(a), Some(b)) = (self.fluid.get(spec.name), p.get(spec.name))
+                && a != b
+            {
+                o.changed.push((spec.name.to_string(), b));
+            }
+        }
+        self.fluid = p;
+        o
+    }
+
     /// Back to the scene's emitters and sinks (what `Simulation::reset` does to the solver's);
     /// reports the parameters that appear, change or go. No effects: the solver resets itself.
     pub fn reset_dynamic(&mut self) -> Outcome<Effect> {
@@ -631,6 +646,21 @@ mod tests {
         assert!(
             matches!(&o.effects[..], [Effect::SetSink(s)] if s.enabled && s.max == [1.0, 0.2, 0.1])
         );
+    }
+
+    /// What the solver took back is the parameters' value again, and reported as changed (the
+    /// server announces it on /parameter_events).
+    #[test]
+    fn a_taken_back_change_is_reported() {
+        let mut t = table();
+        let (r, _) = t.set_each(&[p("viscosity", ParamValue::Double(0.5))]);
+        assert!(r[0].successful, "{}", r[0].reason);
+        let o = t.store_mut().revert_fluid(fluid());
+        assert_eq!(
+            o.changed,
+            vec![("viscosity".to_string(), ParamValue::Double(1e-6))]
+        );
+        assert_eq!(t.store().fluid.viscosity, 1e-6);
     }
 
     #[test]
