@@ -387,6 +387,8 @@ async fn publish_until_shutdown(
 ) -> Result<(), NodeError> {
     let mut tick = interval(frames.settings.publish_rate);
     let mut diag_tick = interval(1.0);
+    let mut status_tick = interval(1.0 / STATUS_PERIOD_S);
+    status_tick.reset(); // the first line after a period, not at start-up
     let end = run_secs.map(|s| tokio::time::Instant::now() + Duration::from_secs_f64(s));
     let until_end = async {
         match end {
@@ -408,6 +410,7 @@ async fn publish_until_shutdown(
                     log::warn!("diagnostics publish: {e:?}");
                 }
             }
+            _ = status_tick.tick() => log::info!("{}", status_line(&snapshots.borrow())),
             Ok(()) = settings.changed() => {
                 let next = settings.borrow_and_update().clone();
                 if frames.update(next) {
@@ -419,6 +422,27 @@ async fn publish_until_shutdown(
             _ = &mut until_end => return Ok(()),
         }
     }
+}
+
+/// Seconds between the console status lines (info level: `--log-level warn` silences them).
+pub const STATUS_PERIOD_S: f64 = 5.0;
+
+/// One status line: simulated time, real-time factor, step time, particles, backend, and what
+/// is wrong if anything is.
+pub fn status_line(s: &Snapshot) -> String {
+    let state = if let Some(f) = &s.failure {
+        format!(", stopped: {f}")
+    } else if s.paused {
+        ", paused".to_string()
+    } else if !s.keeping_up {
+        format!(", behind the requested {:.3}x", s.time_scale)
+    } else {
+        String::new()
+    };
+    format!(
+        "t = {:.3} s simulated, {:.4}x real time, {} steps, last step {:.1} ms, {} particles on {}{state}",
+        s.last.t, s.realtime_factor, s.last.steps, s.last.wall_ms, s.frame.n, s.backend
+    )
 }
 
 fn log_shutdown(fqn: &str, snap: &Snapshot, frame: u64, started: std::time::Instant) {

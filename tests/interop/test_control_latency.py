@@ -5,6 +5,7 @@ on 2 cores, so a call made at a random moment lands inside a step; without inter
 answer would wait for the step's end (half a second on average). Each call is timed from the
 request to the response, as the caller sees it.
 """
+import os
 import time
 
 from std_srvs.srv import SetBool, Trigger
@@ -45,5 +46,8 @@ stats = []
 node.create_subscription(FluidStats, "/fluid/stats", stats.append, 10)
 check(spin_until(node, lambda: any(m.steps >= 2 for m in stats), timeout=30),
       f"the solver steps on after the commands ({stats[-1].steps if stats else 'no'} steps)")
+with open(os.environ["NODE_LOG"]) as f:
+    status = [line for line in f if "x real time, " in line and " particles on " in line]
+check(len(status) >= 1, f"a status line on the console every 5 s ({len(status)}: {status[-1:]})")
 node.destroy_node()
 finish()
