@@ -467,8 +467,8 @@ param_table! {
         "CFL factor lambda in dt = lambda dp / v_max";
     dt_min: f64 = 1.0e-6, unit "s", range ParamRange::Float { min: 1.0e-8, max: 0.1 }, runtime true,
         "Smallest time step the adaptive rule may choose";
-    dt_max: f64 = 5.0e-3, unit "s", range ParamRange::Float { min: 1.0e-7, max: 0.1 }, runtime true,
-        "Largest time step the adaptive rule may choose";
+    dt_max: f64 = 5.0e-3, unit "s", range ParamRange::Float { min: 1.0e-5, max: 0.1 }, runtime true,
+        "Largest time step the adaptive rule may choose; at least 1e-5 s, because DFSPH corrects the density error within one step and at 1e-7 s the correcting speeds blew up";
     dfsph_max_density_error: f64 = 0.05, unit "%", range ParamRange::Float { min: 0.01, max: 1.0 }, runtime true,
         "DFSPH density solve tolerance: average (rho* - rho0)/rho0, in percent";
     dfsph_max_divergence_error: f64 = 0.01, unit "%", range ParamRange::Float { min: 0.001, max: 10.0 }, runtime true,

@@ -8,6 +8,7 @@ use glam::{Vec3, Vec4};
 use sph_fluid::backend::{Backend, BackendReport, Frame, Statics, StepInput, Unmade};
 use sph_fluid::cpu::common::{Set, neighbors};
 use sph_fluid::emit::EmitterDef;
+use sph_fluid::params::FLUID_PARAMS;
 use sph_fluid::params::ParamError;
 use sph_fluid::particles::Particles;
 use sph_fluid::recipe::Stage;
@@ -709,4 +710,82 @@ fn the_largest_viscosity_in_range_runs_without_rollbacks() {
             "{solver} at viscosity {max} m^2/s rolled back"
         );
     }
+}
+
+/// Every runtime parameter at each end of its declared range, on every method, changed while
+/// the simulation runs: no error, no rollback left unresolved, every particle finite and inside
+/// the domain. A value that cannot be set alone (it contradicts another parameter's default,
+/// e.g. `dt_min` above the default `dt_max`) is set together with what it needs.
+#[test]
+fn every_runtime_parameter_at_its_range_ends_runs() {
+    use sph_fluid::params::{ParamKind, ParamRange};
+    let (mut cases, mut failures) = (0, Vec::new());
+    for solver in ["dfsph", "wcsph", "seed"] {
+        for spec in FLUID_PARAMS.iter().filter(|s| s.runtime) {
+            let ends: Vec<ParamValue> = match (&spec.range, spec.kind) {
+                (ParamRange::Float { min, max }, ParamKind::Double) => {
+                    vec![ParamValue::Double(*min), ParamValue::Double(*max)]
+                }
+                (ParamRange::Float { min, max }, ParamKind::DoubleArray) => vec![
+                    ParamValue::DoubleArray(vec![*min; 3]),
+                    ParamValue::DoubleArray(vec![*max; 3]),
+                ],
+                (ParamRange::Int { min, max }, _) => {
+                    vec![ParamValue::Integer(*min), ParamValue::Integer(*max)]
+                }
+                _ => continue, // choices: the solver loop covers them
+            };
+            for v in ends {
+                let mut sim = Simulation::new(tiny_dam());
+                sim.set_params(&[("solver".into(), ParamValue::String(solver.into()))])
+                    .expect("solver");
+                for _ in 0..5 {
+                    sim.step().expect("warm-up");
+                }
+                let mut change = vec![(spec.name.to_string(), v.clone())];
+                // the companions a range end needs
+                match spec.name {
+                    "dt_min" => change.push(("dt_max".into(), ParamValue::Double(0.1))),
+                    "dt_max" => change.push(("dt_min".into(), ParamValue::Double(1e-8))),
+                    "dfsph_min_iterations" => {
+                        change.push(("dfsph_max_iterations".into(), ParamValue::Integer(1000)))
+                    }
+                    "dfsph_max_iterations" => {
+                        change.push(("dfsph_min_iterations".into(), ParamValue::Integer(1)))
+                    }
+                    _ => {}
+                }
+                sim.set_params(&change)
+                    .unwrap_or_else(|e| panic!("{solver}: {change:?} refused: {e}"));
+                cases += 1;
+                let case = format!("{solver}, {} = {v}", spec.name);
+                if let Some(e) = (0..31).find_map(|k| {
+                    if k == 30 {
+                        sim.request_frame();
+                    }
+                    sim.step().err().map(|e| format!("step {k}: {e}"))
+                }) {
+                    failures.push(format!("{case}: {e}"));
+                    continue;
+                }
+                let (lo, hi) = sim.scene().domain();
+                let f = sim.frame();
+                let outside = f.pos[..f.n].iter().map(|p| p.truncate()).find(|p| {
+                    !(p.is_finite()
+                        && p.cmpge(lo - Vec3::splat(1e-5)).all()
+                        && p.cmple(hi + Vec3::splat(1e-5)).all())
+                });
+                if let Some(p) = outside {
+                    failures.push(format!("{case}: a particle at {p}"));
+                }
+            }
+        }
+    }
+    assert!(cases >= 90, "cases run: {cases}");
+    assert!(
+        failures.is_empty(),
+        "{} of {cases} failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

@@ -25,7 +25,7 @@
     cfl: 0.4
     # Smallest time step the adaptive rule may choose [s]; [0.00000001, 0.1]; runtime
     dt_min: 1.0e-6
-    # Largest time step the adaptive rule may choose [s]; [0.0000001, 0.1]; runtime
+    # Largest time step the adaptive rule may choose; at least 1e-5 s, because DFSPH corrects the density error within one step and at 1e-7 s the correcting speeds blew up [s]; [0.00001, 0.1]; runtime
     dt_max: 0.005
     # DFSPH density solve tolerance: average (rho* - rho0)/rho0, in percent [%]; [0.01, 1]; runtime
     dfsph_max_density_error: 0.05
