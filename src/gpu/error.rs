@@ -27,11 +27,24 @@ impl std::fmt::Display for ShaderMessage {
     }
 }
 
+/// What an adapter policy asks for, in words.
+fn wanted(policy: &str) -> String {
+    match policy {
+        "gpu" => "wanted a real GPU, not a CPU adapter such as lavapipe".into(),
+        "cpu" => "wanted a CPU adapter such as lavapipe".into(),
+        "auto" => "wanted any adapter".into(),
+        other => format!("adapter policy '{other}'"),
+    }
+}
+
 /// Errors at the boundary of the GPU module.
 #[derive(Debug, Error)]
 pub enum GpuError {
     /// No adapter matched the backend mask and the adapter policy.
-    #[error("no suitable GPU adapter (backends {backends}, policy {policy}): {detail}")]
+    #[error(
+        "no suitable GPU adapter ({}, backends {backends}): {detail}",
+        wanted(policy)
+    )]
     NoAdapter {
         /// The backend mask (from `WGPU_BACKEND` or the default).
         backends: String,
