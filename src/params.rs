@@ -542,6 +542,18 @@ impl FluidParams {
         FLUID_PARAMS.iter().find(|s| s.name == name)
     }
 
+    /// The parameters whose values differ from `self` in `other`, in table order: (name, the
+    /// value here, the value in `other`).
+    pub fn changes_to(&self, other: &FluidParams) -> Vec<(&'static str, ParamValue, ParamValue)> {
+        FLUID_PARAMS
+            .iter()
+            .filter_map(|spec| {
+                let (a, b) = (self.get(spec.name)?, other.get(spec.name)?);
+                (a != b).then_some((spec.name, a, b))
+            })
+            .collect()
+    }
+
     /// The solver method (the `solver` string is validated, so this cannot fail after
     /// [`FluidParams::validate`]; an unknown name falls back to DFSPH).
     pub fn method(&self) -> Method {

@@ -121,13 +121,39 @@ struct Loop {
     /// The last change taken back, for the snapshots.
     reverted: Option<String>,
     /// Where the parameters the solver took back go (the node's parameter store).
-    on_revert: Option<RevertSink>,
+    on_revert: RevertSink,
 }
 
 /// Receives the fluid parameters the solver went back to after a change made it diverge.
 pub type RevertSink = Box<dyn Fn(crate::params::ValidParams) + Send>;
 
 impl Loop {
+    /// A running, unpaused loop over `sim` that has stepped nothing yet.
+    fn new(
+        sim: Simulation,
+        rx: Receiver<Command>,
+        tx: tokio::sync::watch::Sender<Arc<Snapshot>>,
+        period: Duration,
+        on_revert: RevertSink,
+    ) -> Loop {
+        Loop {
+            interrupt: sim.interrupter(),
+            sim,
+            rx,
+            tx,
+            period,
+            paused: false,
+            failure: None,
+            last: StepStats::default(),
+            realtime_factor: 0.0,
+            keeping_up: true,
+            since: Instant::now(),
+            before_change: None,
+            reverted: None,
+            on_revert,
+        }
+    }
+
     /// Handles one command; false means stop.
     fn handle(&mut self, c: Command) -> bool {
         match c {
@@ -219,13 +245,8 @@ impl Loop {
         let Some((before, _)) = self.before_change.take() else {
             return;
         };
-        let now = self.sim.params().clone();
-        let changed: Vec<String> = crate::params::FLUID_PARAMS
-            .iter()
-            .filter_map(|spec| {
-                let (a, b) = (now.get(spec.name)?, before.get(spec.name)?);
-                (a != b).then(|| format!("{} {a} -> {b}", spec.name))
-            })
+        let changed: Vec<String> = (self.sim.params().changes_to(&before).into_iter())
+            .map(|(name, now, back)| format!("{name} {now} -> {back}"))
             .collect();
         let msg = format!(
             "the parameter change before t = {:.4} s made the solver diverge ({e}); took it back: {}",
@@ -237,9 +258,7 @@ impl Loop {
                 self.sim.restart_time_step();
                 log::warn!("{msg}");
                 self.reverted = Some(msg);
-                if let Some(f) = &self.on_revert {
-                    f(before);
-                }
+                (self.on_revert)(before);
             }
             Err(err) => {
                 let msg = format!("{msg}, but the old parameters were refused: {err}");
@@ -441,22 +460,7 @@ impl SolverThread {
         let join = std::thread::Builder::new()
             .name("sph-solver".into())
             .spawn(move || {
-                let mut lp = Loop {
-                    sim,
-                    rx,
-                    interrupt,
-                    tx,
-                    period: period(rate_hz),
-                    paused: false,
-                    failure: None,
-                    last: StepStats::default(),
-                    realtime_factor: 0.0,
-                    keeping_up: true,
-                    since: Instant::now(),
-                    before_change: None,
-                    reverted: None,
-                    on_revert: Some(on_revert),
-                };
+                let mut lp = Loop::new(sim, rx, tx, period(rate_hz), on_revert);
                 match rayon::ThreadPoolBuilder::new()
                     .num_threads(threads.max(1))
                     .thread_name(|i| format!("sph-cpu-{i}"))
@@ -608,23 +612,8 @@ fluid_blocks: [{min: [0, 0, 0], max: [0.1, 0.1, 0.1]}]
         let (_ctx, rx) = std::sync::mpsc::channel();
         let got = Arc::new(std::sync::Mutex::new(None));
         let sink = got.clone();
-        let sim = tiny();
-        let mut lp = Loop {
-            interrupt: sim.interrupter(),
-            sim,
-            rx,
-            tx,
-            period: period(50.0),
-            paused: false,
-            failure: None,
-            last: StepStats::default(),
-            realtime_factor: 0.0,
-            keeping_up: true,
-            since: Instant::now(),
-            before_change: None,
-            reverted: None,
-            on_revert: Some(Box::new(move |p| *sink.lock().expect("lock") = Some(p))),
-        };
+        let on_revert: RevertSink = Box::new(move |p| *sink.lock().expect("lock") = Some(p));
+        let mut lp = Loop::new(tiny(), rx, tx, period(50.0), on_revert);
         lp.sim.step().expect("a good step");
         let mut bad = t_params();
         bad.viscosity = 0.5;

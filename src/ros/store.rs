@@ -108,16 +108,14 @@ impl NodeStore {
     /// Takes the fluid parameters back to `p` (the solver went back to them after a change made it
     /// diverge); reports the ones that change. No effects: the solver has them already.
     pub fn revert_fluid(&mut self, p: ValidParams) -> Outcome<Effect> {
-        let mut o = Outcome::default();
-        for spec in FLUID_PARAMS {
-            if let (Some(a), Some(b)) = (self.fluid.get(spec.name), p.get(spec.name))
-                && a != b
-            {
-                o.changed.push((spec.name.to_string(), b));
-            }
-        }
+        let changed = (self.fluid.changes_to(&p).into_iter())
+            .map(|(name, _, back)| (name.to_string(), back))
+            .collect();
         self.fluid = p;
-        o
+        Outcome {
+            changed,
+            ..Outcome::default()
+        }
     }
 
     /// Back to the scene's emitters and sinks (what `Simulation::reset` does to the solver's);
