@@ -72,12 +72,13 @@ for part in "$@"; do
         done ;;
     hydro)
         # DFSPH's accuracy at resolution (issue 13): one JSON object per run, cap hits included;
-        # HYDRO_SOLVERS: the dfsph_linear_solver values to run (default jacobi)
+        # HYDRO_SOLVERS: the dfsph_linear_solver values to run (default jacobi); HYDRO_RES the
+        # resolutions (default 24 48); HYDRO_DUR the simulated seconds (default 2)
         for solver in ${HYDRO_SOLVERS:-jacobi}; do
-            for res in 24 48; do
+            for res in ${HYDRO_RES:-24 48}; do
                 f="$OUT/hydro_gpu_${solver}_$res"
                 timeout "${HYDRO_T:-240}" $B validate hydrostatic --backend gpu --resolution $res \
-                    --set dfsph_linear_solver=$solver --json > "$f.json" 2> "$f.err"
+                    --duration "${HYDRO_DUR:-2}" --set dfsph_linear_solver=$solver --json > "$f.json" 2> "$f.err"
                 stamp "hydro $solver $res rc=$?"; cat "$f.json" | tee -a "$L"; echo | tee -a "$L"
             done
         done ;;
