@@ -65,8 +65,11 @@ pub const ALPHA_EPS: f32 = 1e-6;
 /// divergence solve leaves them alone.
 pub const MIN_DIVERGENCE_NEIGHBORS: u32 = 20;
 
-/// An emitted particle's minimum distance from an existing one, in units of dp.
-pub const EMIT_CLEARANCE: f32 = 0.7;
+/// An emitted particle's minimum distance from an existing one, in units of dp. At 0.7 a new
+/// layer could be placed into splash coming back from a wall, compressed on arrival: the state
+/// equation's energy of that overlap came out as speed (stress seeds 30980, WCSPH: kinetic energy
+/// 1.8× its budget; 30253, DFSPH: 30 ρ0). At 0.9 a regular jet's layers (dp apart) still pass.
+pub const EMIT_CLEARANCE: f32 = 0.9;
 
 /// The Tait equation p = B((ρ/ρ0)^γ − 1), with ρ < ρ0 treated as ρ0 (p ≥ 0).
 #[inline]

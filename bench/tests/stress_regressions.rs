@@ -100,3 +100,19 @@ fn ci_seeds_pass() {
 fn seed_1383() {
     check(1383);
 }
+
+/// Found by `sph_bench stress --cases 1000 --seed 30001` (2026-12-18): a DFSPH nozzle at
+/// cfl 0.8 whose new layers were placed into splash coming back from an obstacle reached 30 ρ0.
+/// Emitted particles now keep 0.9 dp from existing ones (`physics::EMIT_CLEARANCE`, was 0.7).
+#[test]
+fn seed_30253() {
+    check(30253);
+}
+
+/// Found by the same range: a 3.2 m/s WCSPH nozzle 0.7 dp from a wall; its second layer was
+/// placed 0.7 dp from the first one's rebound and the overlap's pressure made kinetic energy
+/// 1.8× its budget. Fixed by the same clearance.
+#[test]
+fn seed_30980() {
+    check(30980);
+}
