@@ -102,8 +102,108 @@ pub fn max(values: &[f32]) -> f32 {
     values.par_iter().copied().reduce(|| 0.0, f32::max)
 }
 
+/// The neighbours of a list of points in one set, found once: for point `i`, the pairs
+/// `start[i]..start[i + 1]` of `j` (the neighbour's index) and `d` (x_i − x_j in xyz, r in w), in
+/// the order [`neighbors`] visits them, with the same floating-point values.
+#[derive(Debug, Clone, Default)]
+pub struct Pairs {
+    start: Vec<u32>,
+    j: Vec<u32>,
+    d: Vec<Vec4>,
+}
+
+impl Pairs {
+    /// Finds the neighbours in `set` of the `count` points `x(0..count)`.
+    fn build(
+        &mut self,
+        g: &Grid,
+        h: f32,
+        set: Set<'_>,
+        count: usize,
+        x: impl Fn(usize) -> Vec3 + Sync,
+    ) {
+        use rayon::prelude::*;
+        const CHUNK: usize = 1024;
+        let chunks: Vec<(Vec<u32>, Vec<u32>, Vec<Vec4>)> = (0..count.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let (mut len, mut j, mut d) = (Vec::new(), Vec::new(), Vec::new());
+                for i in c * CHUNK..((c + 1) * CHUNK).min(count) {
+                    let before = j.len();
+                    neighbors(g, h, set, x(i), |k, dx, r| {
+                        j.push(k as u32);
+                        d.push(dx.extend(r));
+                    });
+                    len.push((j.len() - before) as u32);
+                }
+                (len, j, d)
+            })
+            .collect();
+        self.start.clear();
+        self.j.clear();
+        self.d.clear();
+        self.start.push(0);
+        let mut at = 0u32;
+        for (len, j, d) in chunks {
+            for l in len {
+                at += l;
+                self.start.push(at);
+            }
+            self.j.extend_from_slice(&j);
+            self.d.extend_from_slice(&d);
+        }
+    }
+
+    /// Calls `f(j, x_ij, r)` for every neighbour of point `i`.
+    #[inline]
+    fn each(&self, i: usize, mut f: impl FnMut(usize, Vec3, f32)) {
+        for p in self.start[i] as usize..self.start[i + 1] as usize {
+            let d = self.d[p];
+            f(self.j[p] as usize, d.truncate(), d.w);
+        }
+    }
+
+    /// The number of pairs held.
+    pub fn len(&self) -> usize {
+        self.j.len()
+    }
+
+    /// Whether no pair is held.
+    pub fn is_empty(&self) -> bool {
+        self.j.is_empty()
+    }
+}
+
+/// The neighbour pairs of one step (the CPU backend's speed-up; the GPU scans the cells in
+/// every pass): fluid–fluid, fluid–wall and wall–fluid, built once the particles are sorted and
+/// valid until they move. Iterating them gives the stages exactly what scanning the cells
+/// gives, pair for pair and in the same order, so results are bit-identical either way.
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    /// Fluid particle → fluid neighbours.
+    pub fluid: Pairs,
+    /// Fluid particle → wall neighbours.
+    pub walls: Pairs,
+    /// Wall particle → fluid neighbours.
+    pub wall_fluid: Pairs,
+}
+
+impl NeighborList {
+    /// Builds the three lists for the sets of `ctx` (which must scan, not use a list).
+    pub fn build(&mut self, ctx: &Ctx<'_>) {
+        let nb = ctx.u.n_boundary as usize;
+        let (g, h) = (&ctx.g, ctx.h);
+        self.fluid.build(g, h, ctx.fluid, ctx.n, |i| ctx.x(i));
+        self.walls.build(g, h, ctx.boundary, ctx.n, |i| ctx.x(i));
+        let bpos = ctx.boundary.pos;
+        self.wall_fluid
+            .build(g, h, ctx.fluid, nb, |b| bpos[b].truncate());
+    }
+}
+
 /// What every neighbour stage reads besides its own fields: the uniforms, what follows from them
-/// (grid, active count, fluid mass, support radius and its cubic spline), and the two sorted sets.
+/// (grid, active count, fluid mass, support radius and its cubic spline), the two sorted sets,
+/// and, on the CPU backend within a step, the step's [`NeighborList`].
 #[derive(Clone, Copy)]
 pub struct Ctx<'a> {
     /// The step's uniforms.
@@ -122,6 +222,9 @@ pub struct Ctx<'a> {
     pub fluid: Set<'a>,
     /// The boundary set (w: Ψ).
     pub boundary: Set<'a>,
+    /// The neighbour pairs of these sets, when built: the `*_of` loops then read them instead of
+    /// scanning the cells.
+    pub list: Option<&'a NeighborList>,
 }
 
 impl<'a> Ctx<'a> {
@@ -136,6 +239,42 @@ impl<'a> Ctx<'a> {
             k: CubicSpline::new(u.h),
             fluid,
             boundary,
+            list: None,
+        }
+    }
+
+    /// The same context, reading `list` (built for these sets) in its `*_of` loops.
+    pub fn with_list(self, list: &'a NeighborList) -> Ctx<'a> {
+        Ctx {
+            list: Some(list),
+            ..self
+        }
+    }
+
+    /// The fluid neighbours of fluid particle `i` (as [`Ctx::fluid_nbrs`] of its position).
+    #[inline]
+    pub fn fluid_of(&self, i: usize, f: impl FnMut(usize, Vec3, f32)) {
+        match self.list {
+            Some(l) => l.fluid.each(i, f),
+            None => self.fluid_nbrs(self.x(i), f),
+        }
+    }
+
+    /// The wall neighbours of fluid particle `i` (as [`Ctx::wall_nbrs`] of its position).
+    #[inline]
+    pub fn walls_of(&self, i: usize, f: impl FnMut(usize, Vec3, f32)) {
+        match self.list {
+            Some(l) => l.walls.each(i, f),
+            None => self.wall_nbrs(self.x(i), f),
+        }
+    }
+
+    /// The fluid neighbours of wall particle `b` (as [`Ctx::fluid_nbrs`] of its position).
+    #[inline]
+    pub fn fluid_of_wall(&self, b: usize, f: impl FnMut(usize, Vec3, f32)) {
+        match self.list {
+            Some(l) => l.wall_fluid.each(b, f),
+            None => self.fluid_nbrs(self.boundary.pos[b].truncate(), f),
         }
     }
 
@@ -162,17 +301,94 @@ impl<'a> Ctx<'a> {
     /// wall neighbours. Used by `divergence` and `pressure` (dfsph).
     pub fn velocity_divergence(&self, vel: &[Vec4], i: usize) -> (f32, u32) {
         let (m, k) = (self.m, self.k);
-        let x = self.x(i);
         let vi = vel[i].truncate();
         let mut drho = 0.0f32;
-        self.fluid_nbrs(x, |j, d, r| {
+        self.fluid_of(i, |j, d, r| {
             drho += m * (vi - vel[j].truncate()).dot(k.grad(d, r))
         });
         let mut walls = 0u32;
-        self.wall_nbrs(x, |j, d, r| {
+        self.walls_of(i, |j, d, r| {
             drho += self.boundary.pos[j].w * vi.dot(k.grad(d, r));
             walls += 1;
         });
         (drho, walls)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::uniforms::grid_uniforms;
+
+    /// The list gives every loop exactly what the cell scan gives: the same pairs, in the same
+    /// order, with the same bits, for fluid–fluid, fluid–wall and wall–fluid.
+    #[test]
+    fn the_neighbor_list_replays_the_cell_scan_bit_for_bit() {
+        let grid = Grid::covering(Vec3::ZERO, Vec3::splat(0.3), 0.04);
+        let mut rng = 12345u32;
+        let mut next = || {
+            rng = hash(rng);
+            rng as f32 / u32::MAX as f32 * 0.3
+        };
+        let mut sorted = |count: usize, w: f32| {
+            let pts: Vec<Vec3> = (0..count)
+                .map(|_| Vec3::new(next(), next(), next()))
+                .collect();
+            let mut idx: Vec<usize> = (0..count).collect();
+            idx.sort_by_key(|&i| grid.cell_id(pts[i]));
+            let pos: Vec<Vec4> = idx.iter().map(|&i| pts[i].extend(w)).collect();
+            let nc = grid.num_cells() as usize;
+            let mut start = vec![0u32; nc + 1];
+            for p in &pos {
+                start[grid.cell_id(p.truncate()) as usize + 1] += 1;
+            }
+            for c in 0..nc {
+                start[c + 1] += start[c];
+            }
+            (pos, start)
+        };
+        let (fpos, fstart) = sorted(900, 0.0);
+        let (bpos, bstart) = sorted(300, 0.5);
+        let mut u = grid_uniforms(&grid, fpos.len());
+        u.n_boundary = bpos.len() as u32;
+        u.mass = 1.0;
+        let fluid = Set {
+            pos: &fpos,
+            start: &fstart,
+        };
+        let boundary = Set {
+            pos: &bpos,
+            start: &bstart,
+        };
+        let scan = Ctx::new(&u, fluid, boundary);
+        let mut list = NeighborList::default();
+        list.build(&scan);
+        let listed = scan.with_list(&list);
+        let collect = |c: &Ctx<'_>, which: u8, i: usize| {
+            let mut out = Vec::new();
+            let f = |j: usize, d: Vec3, r: f32| {
+                out.push((j, d.to_array().map(f32::to_bits), r.to_bits()))
+            };
+            match which {
+                0 => c.fluid_of(i, f),
+                1 => c.walls_of(i, f),
+                _ => c.fluid_of_wall(i, f),
+            }
+            out
+        };
+        let mut pairs = 0;
+        for which in 0..3u8 {
+            let count = if which == 2 { bpos.len() } else { fpos.len() };
+            for i in 0..count {
+                let a = collect(&scan, which, i);
+                assert_eq!(a, collect(&listed, which, i), "loop {which}, point {i}");
+                pairs += a.len();
+            }
+        }
+        assert!(pairs > 10_000, "too few pairs to mean anything: {pairs}");
+        assert_eq!(
+            pairs,
+            list.fluid.len() + list.walls.len() + list.wall_fluid.len()
+        );
     }
 }

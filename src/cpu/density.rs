@@ -26,13 +26,13 @@ pub fn density(ctx: &Ctx<'_>, id: &[u32], density: &mut [f32], nbr: &mut [u32]) 
                     s += m * sk.poly6(r);
                     c += 1;
                 });
-                ctx.wall_nbrs(x, |k, _, r| s += bpos[k].w * sk.poly6(r));
+                ctx.walls_of(i, |k, _, r| s += bpos[k].w * sk.poly6(r));
             } else {
-                ctx.fluid_nbrs(x, |_, _, r| {
+                ctx.fluid_of(i, |_, _, r| {
                     s += m * cubic.w(r);
                     c += 1;
                 });
-                ctx.wall_nbrs(x, |k, _, r| s += bpos[k].w * cubic.w(r));
+                ctx.walls_of(i, |k, _, r| s += bpos[k].w * cubic.w(r));
             }
             *rho = s;
             *cnt = c;

@@ -12,16 +12,15 @@ pub fn dfsph_alpha(ctx: &Ctx<'_>, density: &[f32], alpha: &mut [f32]) {
     let Ctx { n, m, h, k, .. } = *ctx;
     let eps = crate::physics::alpha_eps(m, h);
     alpha[..n].par_iter_mut().enumerate().for_each(|(i, a)| {
-        let x = ctx.x(i);
         let mut fluid_grad = Vec3::ZERO;
         let mut sum_sq = 0.0f32;
-        ctx.fluid_nbrs(x, |_, d, r| {
+        ctx.fluid_of(i, |_, d, r| {
             let gw = k.grad(d, r) * m;
             fluid_grad += gw;
             sum_sq += gw.length_squared();
         });
         let mut wall_grad = Vec3::ZERO;
-        ctx.wall_nbrs(x, |j, d, r| {
+        ctx.walls_of(i, |j, d, r| {
             wall_grad += k.grad(d, r) * ctx.boundary.pos[j].w
         });
         let den = (fluid_grad + wall_grad * 2.0).dot(fluid_grad + wall_grad) + sum_sq;

@@ -30,7 +30,7 @@ use crate::particles::Particles;
 use crate::physics::{DENSITY_WARM_START, DIVERGENCE_WARM_START};
 use crate::recipe::{Pass, Phase, Solve, Total};
 use crate::uniforms::{SimUniforms, grid_uniforms};
-use common::{Ctx, Set};
+use common::{Ctx, NeighborList, Set};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
@@ -87,6 +87,11 @@ pub struct CpuSolver {
     pub cheb: chebyshev::State,
     /// The index of the running solve iteration.
     iter: u32,
+    /// The step's neighbour pairs, once the particles are sorted (DFSPH only).
+    nl: NeighborList,
+    /// Whether `nl` holds the present positions: set by `density`, cleared when particles move,
+    /// appear or go.
+    nl_valid: bool,
     flags: Vec<u32>,
     remove: Vec<bool>,
     scratch: reorder::Scratch,
@@ -124,6 +129,8 @@ impl CpuSolver {
                 bd: vec![0.0; nb],
             },
             iter: 0,
+            nl: NeighborList::default(),
+            nl_valid: false,
             flags: vec![0; cap],
             remove: vec![false; cap],
             saved: None,
@@ -157,6 +164,7 @@ impl CpuSolver {
 
     /// One neighbourhood pass (the others are no-ops here).
     fn grid_pass(&mut self, u: &SimUniforms, pass: Pass) {
+        self.nl_valid = false;
         match pass {
             Pass::CellId => cell_id::cell_id(u, &self.p.pos, &mut self.cell),
             Pass::CellRange => cell_range::cell_range(u, &self.cell, &mut self.cell_start),
@@ -184,7 +192,10 @@ impl CpuSolver {
         }
     }
 
-    /// Runs `density` (after `build_grid`).
+    /// Runs `density` (after `build_grid`), first finding the step's neighbour pairs for every
+    /// later pass, for DFSPH only: its solve iterations read them dozens of times a step
+    /// (measured 2.5–3.5× faster), while WCSPH's four passes a step did not pay for building
+    /// them (6 % slower), and the seed's capped scans start at a random cell.
     pub fn compute_density(&mut self, u: &SimUniforms, statics: &Statics) {
         let fluid = Set {
             pos: &self.p.pos,
@@ -195,6 +206,15 @@ impl CpuSolver {
             start: &statics.boundary_start,
         };
         let ctx = Ctx::new(u, fluid, bnd);
+        self.nl_valid = u.method == 0;
+        if self.nl_valid {
+            self.nl.build(&ctx);
+        }
+        let ctx = if self.nl_valid {
+            ctx.with_list(&self.nl)
+        } else {
+            ctx
+        };
         density::density(&ctx, &self.p.id, &mut self.density, &mut self.nbr);
     }
 
@@ -236,6 +256,11 @@ impl CpuSolver {
             start: &self.cell_start,
         };
         let ctx = Ctx::new(u, fluid, bnd);
+        let ctx = if self.nl_valid {
+            ctx.with_list(&self.nl)
+        } else {
+            ctx
+        };
         match pass {
             Pass::CellId | Pass::Sort | Pass::Reorder | Pass::CellRange => self.grid_pass(u, pass),
             Pass::Density => self.compute_density(u, statics),
@@ -335,6 +360,7 @@ impl CpuSolver {
             }
             Pass::Emit => {
                 if !input.candidates.is_empty() {
+                    self.nl_valid = false;
                     let (a, r) = emit::emit(
                         u,
                         &self.cell_start,
@@ -347,6 +373,7 @@ impl CpuSolver {
                 }
             }
             Pass::Sink => {
+                self.nl_valid = false;
                 let mut su = *u;
                 su.n = self.p.n as u32;
                 sink::sink(&su, input.sinks, &self.p.pos, &mut self.remove);
@@ -401,8 +428,14 @@ impl CpuSolver {
             pos: &self.p.pos,
             start: &self.cell_start,
         };
+        let ctx = Ctx::new(u, fluid, bnd);
+        let ctx = if self.nl_valid {
+            ctx.with_list(&self.nl)
+        } else {
+            ctx
+        };
         wall_pressure::wall_pressure(
-            &Ctx::new(u, fluid, bnd),
+            &ctx,
             &self.prt,
             &self.density,
             total.gravity(),
@@ -472,6 +505,9 @@ impl CpuSolver {
         statics: &Statics,
         rep: &mut BackendReport,
     ) {
+        if phase.drifts() {
+            self.nl_valid = false;
+        }
         let mut pu = *u;
         pu.flags = phase.flags();
         integrate::integrate(
@@ -537,6 +573,7 @@ impl Backend for CpuSolver {
         }
     }
     fn restore_saved(&mut self) {
+        self.nl_valid = false;
         if let Some(s) = &self.saved {
             self.p.clone_from(s);
         }
@@ -562,6 +599,7 @@ impl Backend for CpuSolver {
         out.pressure.extend((0..n).map(|i| self.pressure(u, i)));
     }
     fn load(&mut self, p: &Particles) {
+        self.nl_valid = false;
         self.p.clone_from(p);
     }
 }

@@ -17,11 +17,10 @@ pub fn pressure_accel(ctx: &Ctx<'_>, pr: &[f32], bpr: &[f32], vel: &mut [Vec4], 
         .zip(amag[..n].par_iter_mut())
         .enumerate()
         .for_each(|(i, (v, am))| {
-            let x = ctx.x(i);
             let pi = pr[i];
             let mut a = Vec3::ZERO;
-            ctx.fluid_nbrs(x, |j, d, r| a -= k.grad(d, r) * (m * (pi + pr[j])));
-            ctx.wall_nbrs(x, |j, d, r| {
+            ctx.fluid_of(i, |j, d, r| a -= k.grad(d, r) * (m * (pi + pr[j])));
+            ctx.walls_of(i, |j, d, r| {
                 a -= k.grad(d, r) * (ctx.boundary.pos[j].w * (pi + bpr[j]))
             });
             *v += (a * dt).extend(0.0);

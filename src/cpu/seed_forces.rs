@@ -31,7 +31,7 @@ pub fn seed_forces(ctx: &Ctx<'_>, id: &[u32], vel: &[Vec4], density: &[f32], acc
             av += (vel[j].truncate() - vi) * (m / rho_j * sk.visc_laplacian(r));
         });
         let mut a = ap / rho_i + av * nu;
-        ctx.wall_nbrs(x, |k, d, r| {
+        ctx.walls_of(i, |k, d, r| {
             a -= sk.spiky_grad(d, r) * (ctx.boundary.pos[k].w * p_i / (rho_i * rho_i));
         });
         *acc = a.extend(0.0);

@@ -10,9 +10,8 @@ use rayon::prelude::*;
 pub fn surface_normal(ctx: &Ctx<'_>, density: &[f32], normal: &mut [Vec4]) {
     let Ctx { n, m, h, k, .. } = *ctx;
     normal[..n].par_iter_mut().enumerate().for_each(|(i, out)| {
-        let x = ctx.x(i);
         let mut s = Vec3::ZERO;
-        ctx.fluid_nbrs(x, |j, d, r| s += k.grad(d, r) * (m / density[j]));
+        ctx.fluid_of(i, |j, d, r| s += k.grad(d, r) * (m / density[j]));
         *out = (s * h).extend(0.0);
     });
 }

@@ -20,10 +20,9 @@ pub fn surface_tension(
     let gamma = u.surface_tension;
     let coh_k = Cohesion::new(h);
     accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
-        let x = ctx.x(i);
         let ni = normal[i].truncate();
         let mut a = Vec3::ZERO;
-        ctx.fluid_nbrs(x, |j, d, r| {
+        ctx.fluid_of(i, |j, d, r| {
             if j == i || r <= 0.0 {
                 return;
             }

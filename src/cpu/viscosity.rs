@@ -16,10 +16,9 @@ pub fn viscosity(ctx: &Ctx<'_>, vel: &[Vec4], density: &[f32], accel: &mut [Vec4
     let c_xsph = u.xsph / dt;
     let eta2 = visc_eta2(h);
     accel[..n].par_iter_mut().enumerate().for_each(|(i, acc)| {
-        let x = ctx.x(i);
         let vi = vel[i].truncate();
         let mut a = Vec3::ZERO;
-        ctx.fluid_nbrs(x, |j, d, r| {
+        ctx.fluid_of(i, |j, d, r| {
             let vj = vel[j].truncate();
             let vol = m / density[j];
             let vij = vi - vj;

@@ -22,9 +22,8 @@ pub fn wall_pressure(ctx: &Ctx<'_>, prt: &[f32], density: &[f32], gravity: bool,
     let inv_rho0_2 = 1.0 / (u.rho0 * u.rho0);
     let nb = u.n_boundary as usize;
     bpr[..nb].par_iter_mut().enumerate().for_each(|(b, out)| {
-        let x = ctx.boundary.pos[b].truncate();
         let (mut sw, mut sp, mut sr) = (0.0f32, 0.0f32, Vec3::ZERO);
-        ctx.fluid_nbrs(x, |f, d, r| {
+        ctx.fluid_of_wall(b, |f, d, r| {
             let w = k.w(r);
             let rho = density[f];
             sw += w;
