@@ -169,6 +169,10 @@ enum Cmd {
         /// Backend.
         #[arg(long, value_enum, default_value = "cpu")]
         backend: Backend,
+        /// Kinetic energy allowed, as a multiple of its budget (what gravity and the nozzles can
+        /// supply); lower it to tighten the check.
+        #[arg(long, default_value_t = stress::ENERGY_SLACK)]
+        energy_slack: f64,
         /// Print a JSON summary.
         #[arg(long)]
         json: bool,
@@ -264,9 +268,10 @@ fn main() -> Result<()> {
             cases,
             seed,
             backend,
+            energy_slack,
             json,
         } => {
-            return stress(cases, seed, backend, json);
+            return stress(cases, seed, backend, stress::Limits { energy_slack }, json);
         }
         Cmd::Render {
             scene,
@@ -602,7 +607,13 @@ fn pareto(
     Ok(())
 }
 
-fn stress(cases: usize, seed: u64, backend: Backend, json: bool) -> Result<()> {
+fn stress(
+    cases: usize,
+    seed: u64,
+    backend: Backend,
+    limits: stress::Limits,
+    json: bool,
+) -> Result<()> {
     let choice = backend.choice();
     let name = match backend {
         Backend::Auto => "auto",
@@ -618,16 +629,24 @@ fn stress(cases: usize, seed: u64, backend: Backend, json: bool) -> Result<()> {
     if json {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
+    // what the reproduce line needs besides the seed
+    let mut extra = String::new();
+    if name != "cpu" {
+        extra += &format!(" --backend {name}");
+    }
+    if limits != stress::Limits::default() {
+        extra += &format!(" --energy-slack {}", limits.energy_slack);
+    }
     let mut results = Vec::new();
     for k in 0..cases {
         let s = seed + k as u64;
         let case = stress::generate(s);
-        let r = stress::run_case_caught(&case, &make);
+        let r = stress::run_case_caught(&case, &make, &limits);
         if !r.failures.is_empty() {
             bar.suspend(|| {
                 eprintln!("FAIL seed {s}: {}", r.failures.join(" | "));
                 eprintln!("case: {}", serde_json::to_string(&case).unwrap_or_default());
-                eprintln!("reproduce: sph_bench stress --cases 1 --seed {s}");
+                eprintln!("reproduce: sph_bench stress --cases 1 --seed {s}{extra}");
             });
         }
         results.push(r);

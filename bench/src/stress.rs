@@ -10,7 +10,7 @@
 //! - no NaN or Inf in positions, velocities, density or pressure;
 //! - no particle outside the domain or inside an obstacle (beyond [`GEOMETRY_TOL_DP`]·dp);
 //! - density within `(0, DENSITY_MAX_RATIO·ρ0]`;
-//! - kinetic energy within [`ENERGY_SLACK`] × what gravity and the emitters can supply: the
+//! - kinetic energy within [`Limits::energy_slack`] (default [`ENERGY_SLACK`]) × what gravity and the emitters can supply: the
 //!   initial kinetic energy, plus per constant-gravity phase m|g|·L for every particle alive in
 //!   it (the work of a constant force is m g·Δx, and Δx along g is at most the domain's extent L
 //!   along g), plus ½ m u² for every emitted particle;
@@ -30,8 +30,24 @@ use sph_fluid::solver::Simulation;
 pub const GEOMETRY_TOL_DP: f64 = 0.01;
 /// Largest density accepted, in units of ρ0.
 pub const DENSITY_MAX_RATIO: f64 = 2.0;
-/// Factor on the kinetic-energy budget.
+/// Factor on the kinetic-energy budget (the default of [`Limits::energy_slack`]).
 pub const ENERGY_SLACK: f64 = 1.5;
+
+/// The bounds a case is checked against where they are a choice (`sph_bench stress
+/// --energy-slack`); the geometric and density bounds are fixed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Kinetic energy allowed, as a multiple of its budget.
+    pub energy_slack: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits {
+            energy_slack: ENERGY_SLACK,
+        }
+    }
+}
 /// Steps per case.
 pub const STEPS: usize = 120;
 
@@ -493,7 +509,11 @@ fn resolve(sim: &Simulation, changes: &[(String, ParamValue)]) -> Vec<(String, P
 }
 
 /// Runs one case on the simulation `make` builds (the CPU backend: [`Simulation::new`]).
-pub fn run_case(case: &StressCase, make: &dyn Fn(Scene) -> Simulation) -> CaseResult {
+pub fn run_case(
+    case: &StressCase,
+    make: &dyn Fn(Scene) -> Simulation,
+    limits: &Limits,
+) -> CaseResult {
     let mut res = CaseResult::new(case.seed);
     let scene = match Scene::from_file(case.scene.clone()) {
         Ok(s) => s,
@@ -611,7 +631,7 @@ pub fn run_case(case: &StressCase, make: &dyn Fn(Scene) -> Simulation) -> CaseRe
                 w.density_ratio_min, w.density_ratio_max
             ));
         }
-        if w.energy_ratio > ENERGY_SLACK {
+        if w.energy_ratio > limits.energy_slack {
             why.push(format!("kinetic energy {:.3} x its budget", w.energy_ratio));
         }
         if !why.is_empty() {
@@ -630,8 +650,14 @@ pub fn run_case(case: &StressCase, make: &dyn Fn(Scene) -> Simulation) -> CaseRe
 }
 
 /// Runs a case, turning a panic into a failure.
-pub fn run_case_caught(case: &StressCase, make: &dyn Fn(Scene) -> Simulation) -> CaseResult {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_case(case, make))) {
+pub fn run_case_caught(
+    case: &StressCase,
+    make: &dyn Fn(Scene) -> Simulation,
+    limits: &Limits,
+) -> CaseResult {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_case(case, make, limits)
+    })) {
         Ok(r) => r,
         Err(p) => {
             let msg = p

@@ -107,26 +107,34 @@ fn stress_few_cases_pass() {
 
 #[test]
 fn stress_failure_prints_seed_and_exits_nonzero() {
-    // seed 59 is a known failure (tests/stress_regressions.rs); while it is open this checks the
-    // failure path, once it is fixed the run passes and there is nothing to check
+    // every known failure is fixed, so the failure path is driven by a bound no flow can meet:
+    // kinetic energy at most a thousandth of its budget
     let o = bench()
-        .args(["stress", "--cases", "1", "--seed", "59"])
+        .args([
+            "stress",
+            "--cases",
+            "1",
+            "--seed",
+            "3",
+            "--energy-slack",
+            "0.001",
+        ])
         .output()
         .expect("runs");
-    if !o.status.success() {
-        let e = String::from_utf8_lossy(&o.stderr);
-        assert!(e.contains("FAIL seed 59"), "{e}");
-        assert!(
-            e.contains("reproduce: sph_bench stress --cases 1 --seed 59"),
-            "{e}"
-        );
-        let case = e
-            .lines()
-            .find_map(|l| l.strip_prefix("case: "))
-            .expect("case JSON line");
-        let v: serde_json::Value = serde_json::from_str(case).expect("case is JSON");
-        assert_eq!(v["seed"], 59);
-    }
+    assert!(!o.status.success(), "a failing case must fail the run");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("FAIL seed 3"), "{e}");
+    assert!(e.contains("kinetic energy"), "{e}");
+    assert!(
+        e.contains("reproduce: sph_bench stress --cases 1 --seed 3 --energy-slack 0.001"),
+        "{e}"
+    );
+    let case = e
+        .lines()
+        .find_map(|l| l.strip_prefix("case: "))
+        .expect("case JSON line");
+    let v: serde_json::Value = serde_json::from_str(case).expect("case is JSON");
+    assert_eq!(v["seed"], 3);
 }
 
 #[test]

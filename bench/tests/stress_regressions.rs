@@ -2,11 +2,11 @@
 //! --seed S` reproduces it). Open ones are `#[ignore]`d with the reason and the place the fix
 //! belongs; remove the `ignore` with the fix.
 
-use sph_bench::stress::{generate, run_case_caught};
+use sph_bench::stress::{Limits, generate, run_case_caught};
 use sph_fluid::Simulation;
 
 fn check(seed: u64) {
-    let r = run_case_caught(&generate(seed), &Simulation::new);
+    let r = run_case_caught(&generate(seed), &Simulation::new, &Limits::default());
     assert!(r.failures.is_empty(), "seed {seed}: {:?}", r.failures);
 }
 
