@@ -31,6 +31,19 @@ impl std::str::FromStr for BackendChoice {
     }
 }
 
+impl BackendChoice {
+    /// Whether [`make_backend`] builds the CPU backend for this choice: `cpu`, or `auto` where no
+    /// real GPU exists (`auto` also falls back when the GPU backend fails to come up, which only
+    /// trying tells).
+    pub fn runs_on_cpu(self) -> bool {
+        match self {
+            BackendChoice::Cpu => true,
+            BackendChoice::Gpu => false,
+            BackendChoice::Auto => !crate::gpu::device::has_adapter(AdapterPolicy::Gpu),
+        }
+    }
+}
+
 /// Builds the backend `choice` asks for. `auto` falls back to the CPU backend when no real GPU
 /// exists or when bringing the GPU backend up fails (the typed error is logged); `gpu` returns
 /// the error instead.

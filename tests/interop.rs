@@ -64,21 +64,33 @@ fn case(domain: u16, script: &str, node: &str, node_args: &[&str]) {
 /// A lighter scene for the cases that do not need the full default: the default dam break at
 /// 2 cm spacing (about 3 100 particles).
 const LIGHT: &[&str] = &["--ros-args", "-p", "particle_spacing:=0.02"];
+/// The embedded default scene at its full 1 cm (25 000 particles) on every backend.
+const FULL: &[&str] = &["--ros-args", "-p", "particle_spacing:=0.01"];
 
+/// The default scene at its full size (on a machine without a GPU it would otherwise run at
+/// 2 cm): 25 000 particles, more than the cloud's cap.
 #[test]
 fn cloud_from_the_default_node() {
-    case(101, "test_cloud.py", "/sph_fluid", &[]);
+    case(101, "test_cloud.py", "/sph_fluid", FULL);
 }
 
 /// SIGINT and SIGTERM each end the node in ≤ 1 s in the middle of a long first step (the
-/// default scene on the CPU backend).
+/// default scene at full size on the CPU backend).
 #[test]
 fn sigint_ends_the_node_during_a_step() {
     case(
         121,
         "test_signals.py",
         "/sig_int",
-        &["--ros-args", "-r", "__node:=sig_int", "-p", "backend:=cpu"],
+        &[
+            "--ros-args",
+            "-r",
+            "__node:=sig_int",
+            "-p",
+            "backend:=cpu",
+            "-p",
+            "particle_spacing:=0.01",
+        ],
     );
 }
 
@@ -88,19 +100,33 @@ fn sigterm_ends_the_node_during_a_step() {
         122,
         "test_signals.py",
         "/sig_term",
-        &["--ros-args", "-r", "__node:=sig_term", "-p", "backend:=cpu"],
+        &[
+            "--ros-args",
+            "-r",
+            "__node:=sig_term",
+            "-p",
+            "backend:=cpu",
+            "-p",
+            "particle_spacing:=0.01",
+        ],
     );
 }
 
-/// pause and reset answer within 100 ms in the middle of a long step (the default scene on the
-/// CPU backend): the step is interrupted at its next pass and taken again after the command.
+/// pause and reset answer within 100 ms in the middle of a long step (the default scene at full
+/// size on the CPU backend): the step is interrupted at its next pass and taken again after the command.
 #[test]
 fn pause_and_reset_answer_during_a_step() {
     case(
         123,
         "test_control_latency.py",
         "/sph_fluid",
-        &["--ros-args", "-p", "backend:=cpu"],
+        &[
+            "--ros-args",
+            "-p",
+            "backend:=cpu",
+            "-p",
+            "particle_spacing:=0.01",
+        ],
     );
 }
 

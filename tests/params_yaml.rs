@@ -168,3 +168,39 @@ fn help_lists_every_option_and_parameter() {
         );
     }
 }
+
+/// The embedded default scene runs at 2 cm on the CPU backend unless the user chose a spacing
+/// (an override or a scene file); the parameter then says so.
+#[test]
+fn the_default_scene_runs_coarser_on_the_cpu_unless_a_spacing_was_chosen() {
+    use sph_fluid::ros::config::CPU_DEFAULT_SPACING;
+    let mut cfg = node::configure(Vec::new()).expect("default configuration");
+    assert_eq!(cfg.scene.positions.len(), 25_000);
+    assert!(
+        cfg.fit_to_cpu().expect("fits"),
+        "the embedded scene is coarsened"
+    );
+    assert_eq!(
+        cfg.table.store().fluid.particle_spacing,
+        CPU_DEFAULT_SPACING
+    );
+    let n = cfg.scene.positions.len();
+    assert!((2_000..5_000).contains(&n), "{n} particles at 2 cm");
+    let emitter_room = cfg.table.store().node.emitter_capacity;
+    assert_eq!(cfg.scene.capacity, n + emitter_room, "the capacity follows the count");
+    assert!(!cfg.fit_to_cpu().expect("fits"), "once only");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/launch_scripts/scenes/dam_break.yaml"
+    );
+    for args in [
+        vec!["--ros-args", "-p", "particle_spacing:=0.01"],
+        vec!["--scene", scene],
+    ] {
+        let mut cfg =
+            node::configure(args.iter().map(|s| s.to_string()).collect()).expect("configuration");
+        assert!(!cfg.fit_to_cpu().expect("fits"), "{args:?}: kept as chosen");
+        assert_eq!(cfg.scene.positions.len(), 25_000, "{args:?}");
+        assert_eq!(cfg.table.store().fluid.particle_spacing, 0.01, "{args:?}");
+    }
+}

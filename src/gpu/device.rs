@@ -161,6 +161,24 @@ pub fn block_on<F: std::future::Future>(f: F) -> F::Output {
     pollster::block_on(f)
 }
 
+/// An instance honouring the env (`WGPU_BACKEND`), its backends and every adapter it sees.
+fn adapters() -> (wgpu::Instance, wgpu::Backends, Vec<wgpu::Adapter>) {
+    let desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    let backends = desc.backends;
+    let instance = wgpu::Instance::new(desc);
+    let adapters = block_on(instance.enumerate_adapters(backends));
+    (instance, backends, adapters)
+}
+
+/// Whether an adapter that `policy` allows exists (found as [`GpuContext::new`] would, without
+/// creating a device).
+pub fn has_adapter(policy: AdapterPolicy) -> bool {
+    adapters().2.iter().any(|a| {
+        let i = a.get_info();
+        adapter_rank(i.device_type, i.backend, policy).is_some()
+    })
+}
+
 impl GpuContext {
     /// Policy from `SPH_GPU_ADAPTER` (default `auto`), backends from `WGPU_BACKEND`.
     pub fn from_env() -> GpuResult<Self> {
@@ -178,10 +196,7 @@ impl GpuContext {
     /// Create an instance honouring the env, pick the best adapter allowed by `policy`,
     /// and request a device with the adapter's own limits and the wanted features it has.
     pub fn new(policy: AdapterPolicy) -> GpuResult<Self> {
-        let desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-        let backends = desc.backends;
-        let instance = wgpu::Instance::new(desc);
-        let adapters = block_on(instance.enumerate_adapters(backends));
+        let (_instance, backends, adapters) = adapters();
         let seen: Vec<String> = adapters
             .iter()
             .map(|a| {

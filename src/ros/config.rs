@@ -133,6 +133,39 @@ pub struct Config {
     pub table: ParamTable<NodeStore>,
     /// The scene, rebuilt with the final parameters, emitters and capacity.
     pub scene: Scene,
+    /// The spacing is the embedded default scene's own: no scene file, no override.
+    default_spacing: bool,
+}
+
+/// The particle spacing the embedded default scene runs at on the CPU backend when nobody chose
+/// one: twice its 1 cm, so an eighth of the particles at twice the time step, and a first run
+/// without a GPU shows the dam break fall and splash within a minute.
+pub const CPU_DEFAULT_SPACING: f64 = 0.02;
+
+impl Config {
+    /// On the CPU backend: runs the embedded default scene at [`CPU_DEFAULT_SPACING`] when its
+    /// spacing is the scene's own (a scene file or a `particle_spacing` override is kept as
+    /// given). Returns whether it changed anything.
+    pub fn fit_to_cpu(&mut self) -> Result<bool, NodeError> {
+        if !self.default_spacing {
+            return Ok(false);
+        }
+        let domain = (self.scene.file.domain.min, self.scene.file.domain.max);
+        let spacing = msgs::Parameter {
+            name: "particle_spacing".into(),
+            value: to_wire(&ParamValue::Double(CPU_DEFAULT_SPACING)),
+        };
+        let mut table = ParamTable::new(self.table.store().clone());
+        table
+            .set_atomically(&[spacing], false)
+            .map_err(NodeError::Override)?;
+        // from the embedded file again, so the capacity follows the new count
+        let (table, scene) = rebuild(table.store(), Scene::default_scene(), domain)?;
+        self.table = table;
+        self.scene = scene;
+        self.default_spacing = false;
+        Ok(true)
+    }
 }
 
 fn value_str(p: &msgs::Parameter) -> Option<String> {
@@ -172,6 +205,8 @@ pub fn configure(argv: Vec<String>) -> Result<Config, NodeError> {
     table
         .set_atomically(&overrides, false)
         .map_err(NodeError::Override)?;
+    let default_spacing =
+        scene_path.is_empty() && !overrides.iter().any(|p| p.name == "particle_spacing");
     let (table, scene) = rebuild(table.store(), scene, domain)?;
     Ok(Config {
         ros,
@@ -179,6 +214,7 @@ pub fn configure(argv: Vec<String>) -> Result<Config, NodeError> {
         name,
         table,
         scene,
+        default_spacing,
     })
 }
 

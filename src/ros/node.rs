@@ -290,9 +290,20 @@ impl Signals {
 }
 
 /// Runs the node until SIGINT/SIGTERM (or `--run-secs`).
-pub async fn run(cfg: Config) -> Result<(), NodeError> {
+pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
     let mut signals = Signals::install()?;
     let settings = cfg.table.store().node.clone();
+    let choice: crate::choice::BackendChoice =
+        settings.backend.parse().map_err(NodeError::Override)?;
+    if choice.runs_on_cpu() && cfg.fit_to_cpu()? {
+        log::info!(
+            "no GPU: the embedded default scene runs at particle_spacing {} m ({} particles) on \
+             the CPU backend, so that it moves within a minute; -p particle_spacing:=0.01 runs it \
+             at full size",
+            crate::ros::config::CPU_DEFAULT_SPACING,
+            cfg.scene.positions.len()
+        );
+    }
     let fqn = cfg.name.fully_qualified_name();
     let ns = cfg.name.namespace().to_string();
     let (capacity, run_secs) = (cfg.scene.capacity, cfg.app.run_secs);

@@ -1,4 +1,4 @@
-"""The default node (no arguments: the embedded dam break, 25 000 particles) seen from rclpy:
+"""The default node (the embedded dam break at its full 1 cm, 25 000 particles) seen from rclpy:
 PointCloud2 layout, point count = the published count in fluid/stats, every point inside the
 domain, rate within 10 % of publish_rate (30 Hz), size under what a stock receiver takes,
 typed, raw (CDR) and best-effort subscriptions."""
