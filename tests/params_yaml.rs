@@ -187,7 +187,11 @@ fn the_default_scene_runs_coarser_on_the_cpu_unless_a_spacing_was_chosen() {
     let n = cfg.scene.positions.len();
     assert!((2_000..5_000).contains(&n), "{n} particles at 2 cm");
     let emitter_room = cfg.table.store().node.emitter_capacity;
-    assert_eq!(cfg.scene.capacity, n + emitter_room, "the capacity follows the count");
+    assert_eq!(
+        cfg.scene.capacity,
+        n + emitter_room,
+        "the capacity follows the count"
+    );
     assert!(!cfg.fit_to_cpu().expect("fits"), "once only");
     let scene = concat!(
         env!("CARGO_MANIFEST_DIR"),
