@@ -186,10 +186,12 @@ pub struct NeighborList {
     pub walls: Pairs,
     /// Wall particle → fluid neighbours.
     pub wall_fluid: Pairs,
+    /// Whether the pairs are those of the present positions (built, and nothing moved since).
+    valid: bool,
 }
 
 impl NeighborList {
-    /// Builds the three lists for the sets of `ctx` (which must scan, not use a list).
+    /// Builds the three lists for the sets of `ctx` (always by scanning the cells).
     pub fn build(&mut self, ctx: &Ctx<'_>) {
         let nb = ctx.u.n_boundary as usize;
         let (g, h) = (&ctx.g, ctx.h);
@@ -198,6 +200,17 @@ impl NeighborList {
         let bpos = ctx.boundary.pos;
         self.wall_fluid
             .build(g, h, ctx.fluid, nb, |b| bpos[b].truncate());
+        self.valid = true;
+    }
+
+    /// The particles moved, appeared or went: the pairs no longer hold.
+    pub fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// The list while it holds the present positions.
+    pub fn current(&self) -> Option<&NeighborList> {
+        self.valid.then_some(self)
     }
 }
 
@@ -243,12 +256,10 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// The same context, reading `list` (built for these sets) in its `*_of` loops.
-    pub fn with_list(self, list: &'a NeighborList) -> Ctx<'a> {
-        Ctx {
-            list: Some(list),
-            ..self
-        }
+    /// The same context, reading `list` (built for these sets) in its `*_of` loops, or scanning
+    /// the cells with `None`.
+    pub fn with_list(self, list: Option<&'a NeighborList>) -> Ctx<'a> {
+        Ctx { list, ..self }
     }
 
     /// The fluid neighbours of fluid particle `i` (as [`Ctx::fluid_nbrs`] of its position).
@@ -363,7 +374,7 @@ mod tests {
         let scan = Ctx::new(&u, fluid, boundary);
         let mut list = NeighborList::default();
         list.build(&scan);
-        let listed = scan.with_list(&list);
+        let listed = scan.with_list(list.current());
         let collect = |c: &Ctx<'_>, which: u8, i: usize| {
             let mut out = Vec::new();
             let f = |j: usize, d: Vec3, r: f32| {

@@ -87,11 +87,9 @@ pub struct CpuSolver {
     pub cheb: chebyshev::State,
     /// The index of the running solve iteration.
     iter: u32,
-    /// The step's neighbour pairs, once the particles are sorted (DFSPH only).
+    /// The step's neighbour pairs (DFSPH only): built by `density`, invalidated when particles
+    /// move, appear or go.
     nl: NeighborList,
-    /// Whether `nl` holds the present positions: set by `density`, cleared when particles move,
-    /// appear or go.
-    nl_valid: bool,
     flags: Vec<u32>,
     remove: Vec<bool>,
     scratch: reorder::Scratch,
@@ -130,7 +128,6 @@ impl CpuSolver {
             },
             iter: 0,
             nl: NeighborList::default(),
-            nl_valid: false,
             flags: vec![0; cap],
             remove: vec![false; cap],
             saved: None,
@@ -164,7 +161,7 @@ impl CpuSolver {
 
     /// One neighbourhood pass (the others are no-ops here).
     fn grid_pass(&mut self, u: &SimUniforms, pass: Pass) {
-        self.nl_valid = false;
+        self.nl.invalidate();
         match pass {
             Pass::CellId => cell_id::cell_id(u, &self.p.pos, &mut self.cell),
             Pass::CellRange => cell_range::cell_range(u, &self.cell, &mut self.cell_start),
@@ -206,15 +203,12 @@ impl CpuSolver {
             start: &statics.boundary_start,
         };
         let ctx = Ctx::new(u, fluid, bnd);
-        self.nl_valid = u.method == 0;
-        if self.nl_valid {
+        if u.method == 0 {
             self.nl.build(&ctx);
-        }
-        let ctx = if self.nl_valid {
-            ctx.with_list(&self.nl)
         } else {
-            ctx
-        };
+            self.nl.invalidate();
+        }
+        let ctx = ctx.with_list(self.nl.current());
         density::density(&ctx, &self.p.id, &mut self.density, &mut self.nbr);
     }
 
@@ -255,12 +249,7 @@ impl CpuSolver {
             pos: &self.p.pos,
             start: &self.cell_start,
         };
-        let ctx = Ctx::new(u, fluid, bnd);
-        let ctx = if self.nl_valid {
-            ctx.with_list(&self.nl)
-        } else {
-            ctx
-        };
+        let ctx = Ctx::new(u, fluid, bnd).with_list(self.nl.current());
         match pass {
             Pass::CellId | Pass::Sort | Pass::Reorder | Pass::CellRange => self.grid_pass(u, pass),
             Pass::Density => self.compute_density(u, statics),
@@ -360,7 +349,7 @@ impl CpuSolver {
             }
             Pass::Emit => {
                 if !input.candidates.is_empty() {
-                    self.nl_valid = false;
+                    self.nl.invalidate();
                     let (a, r) = emit::emit(
                         u,
                         &self.cell_start,
@@ -373,7 +362,7 @@ impl CpuSolver {
                 }
             }
             Pass::Sink => {
-                self.nl_valid = false;
+                self.nl.invalidate();
                 let mut su = *u;
                 su.n = self.p.n as u32;
                 sink::sink(&su, input.sinks, &self.p.pos, &mut self.remove);
@@ -428,12 +417,7 @@ impl CpuSolver {
             pos: &self.p.pos,
             start: &self.cell_start,
         };
-        let ctx = Ctx::new(u, fluid, bnd);
-        let ctx = if self.nl_valid {
-            ctx.with_list(&self.nl)
-        } else {
-            ctx
-        };
+        let ctx = Ctx::new(u, fluid, bnd).with_list(self.nl.current());
         wall_pressure::wall_pressure(
             &ctx,
             &self.prt,
@@ -506,7 +490,7 @@ impl CpuSolver {
         rep: &mut BackendReport,
     ) {
         if phase.drifts() {
-            self.nl_valid = false;
+            self.nl.invalidate();
         }
         let mut pu = *u;
         pu.flags = phase.flags();
@@ -573,7 +557,7 @@ impl Backend for CpuSolver {
         }
     }
     fn restore_saved(&mut self) {
-        self.nl_valid = false;
+        self.nl.invalidate();
         if let Some(s) = &self.saved {
             self.p.clone_from(s);
         }
@@ -599,7 +583,7 @@ impl Backend for CpuSolver {
         out.pressure.extend((0..n).map(|i| self.pressure(u, i)));
     }
     fn load(&mut self, p: &Particles) {
-        self.nl_valid = false;
+        self.nl.invalidate();
         self.p.clone_from(p);
     }
 }
