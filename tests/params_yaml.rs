@@ -173,11 +173,17 @@ fn help_lists_every_option_and_parameter() {
 /// (an override or a scene file); the parameter then says so.
 #[test]
 fn the_default_scene_runs_coarser_on_the_cpu_unless_a_spacing_was_chosen() {
+    use sph_fluid::choice::BackendChoice;
     use sph_fluid::ros::config::CPU_DEFAULT_SPACING;
     let mut cfg = node::configure(Vec::new()).expect("default configuration");
     assert_eq!(cfg.scene.positions.len(), 25_000);
     assert!(
-        cfg.fit_to_cpu().expect("fits"),
+        !cfg.fit_to_backend(BackendChoice::Gpu).expect("fits"),
+        "the GPU backend keeps the full size"
+    );
+    assert_eq!(cfg.scene.positions.len(), 25_000);
+    assert!(
+        cfg.fit_to_backend(BackendChoice::Cpu).expect("fits"),
         "the embedded scene is coarsened"
     );
     assert_eq!(
@@ -192,7 +198,10 @@ fn the_default_scene_runs_coarser_on_the_cpu_unless_a_spacing_was_chosen() {
         n + emitter_room,
         "the capacity follows the count"
     );
-    assert!(!cfg.fit_to_cpu().expect("fits"), "once only");
+    assert!(
+        !cfg.fit_to_backend(BackendChoice::Cpu).expect("fits"),
+        "once only"
+    );
     let scene = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/launch_scripts/scenes/dam_break.yaml"
@@ -203,7 +212,10 @@ fn the_default_scene_runs_coarser_on_the_cpu_unless_a_spacing_was_chosen() {
     ] {
         let mut cfg =
             node::configure(args.iter().map(|s| s.to_string()).collect()).expect("configuration");
-        assert!(!cfg.fit_to_cpu().expect("fits"), "{args:?}: kept as chosen");
+        assert!(
+            !cfg.fit_to_backend(BackendChoice::Cpu).expect("fits"),
+            "{args:?}: kept as chosen"
+        );
         assert_eq!(cfg.scene.positions.len(), 25_000, "{args:?}");
         assert_eq!(cfg.table.store().fluid.particle_spacing, 0.01, "{args:?}");
     }

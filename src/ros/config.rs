@@ -6,6 +6,7 @@
 
 use ros2_client::NodeName;
 
+use crate::choice::BackendChoice;
 use crate::params::{FluidParams, ParamValue, ValidParams};
 use crate::ros::args::RosArgs;
 use crate::ros::discovery::node_name;
@@ -143,11 +144,12 @@ pub struct Config {
 pub const CPU_DEFAULT_SPACING: f64 = 0.02;
 
 impl Config {
-    /// On the CPU backend: runs the embedded default scene at [`CPU_DEFAULT_SPACING`] when its
-    /// spacing is the scene's own (a scene file or a `particle_spacing` override is kept as
-    /// given). Returns whether it changed anything.
-    pub fn fit_to_cpu(&mut self) -> Result<bool, NodeError> {
-        if !self.default_spacing {
+    /// On the CPU backend (`choice` builds it): runs the embedded default scene at
+    /// [`CPU_DEFAULT_SPACING`] when its spacing is the scene's own (a scene file or a
+    /// `particle_spacing` override is kept as given). Only then does `auto` look for a GPU here.
+    /// Returns whether it changed anything.
+    pub fn fit_to_backend(&mut self, choice: BackendChoice) -> Result<bool, NodeError> {
+        if !self.default_spacing || !choice.runs_on_cpu() {
             return Ok(false);
         }
         let domain = (self.scene.file.domain.min, self.scene.file.domain.max);

@@ -98,9 +98,9 @@ fn interval(rate_hz: f64) -> tokio::time::Interval {
 /// The simulation on its backend, on its own thread.
 fn start_solver(
     cfg_scene: crate::scene::Scene,
+    choice: crate::choice::BackendChoice,
     s: &NodeSettings,
 ) -> Result<SolverThread, NodeError> {
-    let choice: crate::choice::BackendChoice = s.backend.parse().map_err(NodeError::Override)?;
     let sim = Simulation::try_with_backend(cfg_scene, |sc, p| {
         crate::choice::make_backend(choice, sc, p)
     })
@@ -295,7 +295,7 @@ pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
     let settings = cfg.table.store().node.clone();
     let choice: crate::choice::BackendChoice =
         settings.backend.parse().map_err(NodeError::Override)?;
-    if choice.runs_on_cpu() && cfg.fit_to_cpu()? {
+    if cfg.fit_to_backend(choice)? {
         log::info!(
             "no GPU: the embedded default scene runs at particle_spacing {} m ({} particles) on \
              the CPU backend, so that it moves within a minute; -p particle_spacing:=0.01 runs it \
@@ -317,7 +317,7 @@ pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
         cfg.scene.positions.len(),
         settings.threads()
     );
-    let mut solver = start_solver(cfg.scene.clone(), &settings)?;
+    let mut solver = start_solver(cfg.scene.clone(), choice, &settings)?;
     let (context, mut node) = join_dds(&cfg)?;
     let pubs = Publishers::create(&mut node, &cfg.ros, &ns, &settings)?;
     let clock = NodeClock::default();
