@@ -3,7 +3,7 @@
 //! `sph_bench validate <hydrostatic|dam-break> [--solver dfsph|wcsph|seed] [--backend cpu|gpu|auto]
 //! [--resolution N] [--json]` runs one validation case and prints its metrics and pass/fail.
 //! `sph_bench scale [--backend gpu|cpu] [--sizes 100000,1000000] [--solver wcsph] [--steps N]
-//! [--salva STEPS] [--json]` reports ms per step per size (GPU: stage shares from pass
+//! [--salva STEPS] [--from SECONDS] [--json]` reports ms per step per size (GPU: stage shares from pass
 //! timestamps, DFSPH iterations, GPU bytes per particle, estimated DRAM traffic over a measured
 //! copy bandwidth; `--salva`: salva3d's step time on the same scene as a ratio); `scale --skip`
 //! measures what each feature costs and that a switched-off one costs nothing.
@@ -19,6 +19,9 @@ use sph_fluid::choice::BackendChoice;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use sph_fluid::{Method, Scene, Simulation};
 use std::time::Instant;
+
+/// Where `scale --solver dfsph` starts timing by default (s): the dam break's wave has formed.
+const DEVELOPED_FROM: f64 = 0.3;
 
 #[derive(Parser)]
 #[command(
@@ -125,6 +128,11 @@ enum Cmd {
         /// Interleaved rounds of the skip measurement.
         #[arg(long, default_value_t = 5)]
         rounds: usize,
+        /// Time the flow from this simulated time on (s), after running the scene up to it as the
+        /// node does; default 0.3 for dfsph (a developed dam break: DFSPH converges in a few
+        /// iterations from rest), 0 (from rest) otherwise and with `--salva`.
+        #[arg(long)]
+        from: Option<f64>,
         /// Print one JSON object per size (or variant).
         #[arg(long)]
         json: bool,
@@ -467,6 +475,7 @@ fn main() -> Result<()> {
             salva,
             skip,
             rounds,
+            from,
             json,
         } => {
             let Some(method) = Method::parse(&solver) else {
@@ -496,6 +505,11 @@ fn main() -> Result<()> {
                 steps,
                 density_tol,
                 salva,
+                from.unwrap_or(if method == Method::Dfsph && salva == 0 {
+                    DEVELOPED_FROM
+                } else {
+                    0.0
+                }),
                 json,
             )
             .map_err(anyhow::Error::msg)?;

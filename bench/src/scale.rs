@@ -1,7 +1,14 @@
 //! `sph_bench scale`: steps a dam-break block of a given particle count on one backend and
-//! reports ms per step, ms per step per million particles and, on the GPU, the stage shares from
-//! pass timestamps, DFSPH iterations, GPU bytes per particle and a DRAM-traffic estimate over a
-//! copy bandwidth measured in the same run. Reads nothing else; prints a table or JSON lines.
+//! reports ms per step, ms per step per million particles, the simulated seconds per wall second,
+//! the measured density error and, on the GPU, the stage shares from pass timestamps, DFSPH
+//! iterations, GPU bytes per particle and a DRAM-traffic estimate over a copy bandwidth measured
+//! in the same run. Reads nothing else; prints a table or JSON lines.
+//!
+//! `from` (simulated seconds) first runs the scene as the node does (adaptive time step,
+//! rollbacks) up to that time on the same backend, and times the developed flow from there at the
+//! time step the simulation would take next: a DFSPH solve from rest converges in a few
+//! iterations, so timing the first steps would flatter it. `from = 0` times the first steps
+//! from rest, at the start-up time step.
 
 use serde::Serialize;
 use sph_fluid::backend::{Backend, SolveSettings, Statics, StepInput};
@@ -36,6 +43,21 @@ pub struct ScaleRow {
     pub boundary: usize,
     /// Timed steps.
     pub steps: usize,
+    /// Simulated time at which the timed steps start (s): 0 is the block at rest.
+    pub from_s: f64,
+    /// The time step of the timed steps (s).
+    pub dt_s: f64,
+    /// The largest particle speed where the timed steps start (m/s): 0 from rest.
+    pub v_max_start: f64,
+    /// Simulated seconds per wall second over the timed steps (dt over the wall time per step).
+    pub sim_s_per_wall_s: f64,
+    /// Measured compression max(ρ − ρ0, 0)/ρ0 over the timed steps: the particles' mean, averaged
+    /// over the steps (%).
+    pub measured_density_error_pct: f64,
+    /// The largest particle compression in any timed step (%).
+    pub measured_density_error_max_pct: f64,
+    /// Timed DFSPH solves that stopped at the iteration cap.
+    pub solves_at_cap: u32,
     /// Wall time per step (ms), host waits and the per-step readback included.
     pub ms_per_step: f64,
     /// The same per million particles.
@@ -175,6 +197,31 @@ pub fn dram_model(
 }
 
 /// Runs one size.
+/// The scene's particles once `sim` has reached `from` seconds on `choice`'s backend, with the
+/// time step it would take next; the initial particles and the start-up step for `from = 0`.
+fn developed(
+    choice: BackendChoice,
+    scene: Scene,
+    from: f64,
+    initial: Particles,
+    start_dt: f64,
+) -> Result<(Particles, f64), String> {
+    if from <= 0.0 {
+        return Ok((initial, start_dt));
+    }
+    let mut sim = Simulation::try_with_backend(scene, |s, p| make_backend(choice, s, p))
+        .map_err(|e| e.to_string())?;
+    while sim.time() < from {
+        sim.step().map_err(|e| e.to_string())?;
+    }
+    let dt = sim.next_dt();
+    let f = sim.frame();
+    let pos: Vec<_> = f.pos[..f.n].iter().map(|p| p.truncate()).collect();
+    let vel: Vec<_> = f.vel[..f.n].iter().map(|v| v.truncate()).collect();
+    Ok((Particles::new(initial.capacity, &pos, &vel), dt))
+}
+
+/// One size's row (see the module doc for `from`).
 pub fn run_size(
     choice: BackendChoice,
     requested: usize,
@@ -182,17 +229,27 @@ pub fn run_size(
     steps: usize,
     density_tol: Option<f64>,
     salva_steps: usize,
+    from: f64,
 ) -> Result<ScaleRow, String> {
-    let (mut sim, statics, particles) = setup(scene(requested, method, density_tol));
-    let n = particles.n;
+    if salva_steps > 0 && from > 0.0 {
+        return Err("--salva times both solvers from rest: add --from 0".into());
+    }
+    let (mut sim, statics, initial) = setup(scene(requested, method, density_tol));
+    let n = initial.n;
     let nb = statics.boundary.len();
     let f = sim.features();
     let recipe = f.recipe();
     let solve = settings(&sim);
     let v_est = sim.scene().v_max_estimate(sim.params());
-    let dt = sim
+    let start_dt = sim
         .adaptive_dt()
         .min(sim.params().cfl * DP / v_est.max(1e-6));
+    let scene_again = scene(requested, method, density_tol);
+    let (particles, dt) = developed(choice, scene_again, from, initial, start_dt)?;
+    let v_max_start = particles.vel[..particles.n]
+        .iter()
+        .map(|v| f64::from(v.truncate().length()))
+        .fold(0.0, f64::max);
     let mut gpu: Option<GpuSolver> = None;
     let mut cpu: Option<Box<dyn Backend>> = None;
     let mut device = "cpu".to_string();
@@ -211,9 +268,16 @@ pub fn run_size(
             gpu = Some(GpuSolver::new(ctx, &statics, &particles).map_err(|e| e.to_string())?);
         }
     }
-    let mut iters = 0.0;
+    #[derive(Default)]
+    struct Seen {
+        iters: f64,
+        meas: f64,
+        meas_max: f32,
+        at_cap: u32,
+    }
+    let mut seen = Seen::default();
     let mut step =
-        |sim: &mut Simulation, k: usize, count: bool, iters: &mut f64| -> Result<(), String> {
+        |sim: &mut Simulation, k: usize, count: bool, seen: &mut Seen| -> Result<(), String> {
             let mut u = sim.uniforms(dt as f32);
             u.step = k as u32;
             let b: &mut dyn Backend = match (&mut gpu, &mut cpu) {
@@ -230,20 +294,25 @@ pub fn run_size(
                 return Err(format!("non-finite state at step {k}"));
             }
             if count {
-                *iters += f64::from(r.div_iters + r.dens_iters);
+                seen.iters += f64::from(r.div_iters + r.dens_iters);
+                seen.meas += r.meas_err;
+                seen.meas_max = seen.meas_max.max(r.meas_max);
+                let dfsph = method == Method::Dfsph;
+                seen.at_cap += u32::from(dfsph && r.div_iters >= solve.max_iters);
+                seen.at_cap += u32::from(dfsph && r.dens_iters >= solve.max_iters);
             }
             Ok(())
         };
     let warm = 5;
     for k in 0..warm {
-        step(&mut sim, k, false, &mut iters)?;
+        step(&mut sim, k, false, &mut seen)?;
     }
     let t = Instant::now();
     for k in 0..steps {
-        step(&mut sim, warm + k, true, &mut iters)?;
+        step(&mut sim, warm + k, true, &mut seen)?;
     }
     let ms = t.elapsed().as_secs_f64() * 1e3 / steps.max(1) as f64;
-    let iters_per_step = iters / steps.max(1) as f64;
+    let iters_per_step = seen.iters / steps.max(1) as f64;
     let mut row = ScaleRow {
         backend: if gpu.is_some() {
             "gpu".into()
@@ -256,6 +325,13 @@ pub fn run_size(
         particles: n,
         boundary: nb,
         steps,
+        from_s: from,
+        dt_s: dt,
+        v_max_start,
+        sim_s_per_wall_s: dt / (ms / 1e3).max(1e-12),
+        measured_density_error_pct: 100.0 * seen.meas / steps.max(1) as f64,
+        measured_density_error_max_pct: 100.0 * f64::from(seen.meas_max),
+        solves_at_cap: seen.at_cap,
         ms_per_step: ms,
         ms_per_step_per_million: ms / (n as f64 / 1e6),
         gpu_ms_per_step: None,
@@ -330,11 +406,12 @@ pub fn run(
     steps: usize,
     density_tol: Option<f64>,
     salva_steps: usize,
+    from: f64,
     json: bool,
 ) -> Result<Vec<ScaleRow>, String> {
     let mut rows = Vec::new();
     for &n in sizes {
-        let r = run_size(choice, n, method, steps, density_tol, salva_steps)?;
+        let r = run_size(choice, n, method, steps, density_tol, salva_steps, from)?;
         if json {
             println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
         } else {
@@ -347,13 +424,17 @@ pub fn run(
                     .collect()
             };
             println!(
-                "{} {} n={} nb={} {:.3} ms/step ({:.3} ms/M) gpu {} ms iters {:.1} B/p {} DRAM {} MB/step bw {} GB/s floor {} ms | {}",
+                "{} {} n={} nb={} from {} s: {:.3} ms/step ({:.3} ms/M), {:.3} sim s/wall s, measured error {:.3} % (max {:.2} %) gpu {} ms iters {:.1} B/p {} DRAM {} MB/step bw {} GB/s floor {} ms | {}",
                 r.backend,
                 r.solver,
                 r.particles,
                 r.boundary,
+                r.from_s,
                 r.ms_per_step,
                 r.ms_per_step_per_million,
+                r.sim_s_per_wall_s,
+                r.measured_density_error_pct,
+                r.measured_density_error_max_pct,
                 r.gpu_ms_per_step.map_or("-".into(), |x| format!("{x:.3}")),
                 r.dfsph_iterations_per_step,
                 r.gpu_bytes_per_particle

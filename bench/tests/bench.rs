@@ -251,3 +251,63 @@ fn scale_cpu_reports_the_salva3d_ratio() {
     assert!(ours > 0.0 && theirs > 0.0);
     assert!((q - theirs / ours).abs() < 1e-9 * q.max(1.0), "{r}");
 }
+
+/// `scale --solver dfsph` times a developed flow by default: the row says from when and how fast
+/// the fluid was moving there (the dam break is running; from rest nothing moves), with the
+/// measured error and the real-time factor.
+#[test]
+fn scale_dfsph_times_the_developed_flow_by_default() {
+    let row = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "scale",
+            "--backend",
+            "cpu",
+            "--sizes",
+            "2000",
+            "--solver",
+            "dfsph",
+            "--steps",
+            "2",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let o = bench().args(&args).output().expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = String::from_utf8_lossy(&o.stdout);
+        serde_json::from_str(out.lines().next().expect("a row")).expect("JSON")
+    };
+    let developed = row(&[]);
+    let rest = row(&["--from", "0"]);
+    assert_eq!(developed["from_s"].as_f64(), Some(0.3), "{developed}");
+    assert_eq!(rest["from_s"].as_f64(), Some(0.0), "{rest}");
+    let v = |r: &serde_json::Value| r["v_max_start"].as_f64().expect("v_max_start");
+    assert!(
+        v(&developed) > 0.5,
+        "the wave runs at t = 0.3 s: {developed}"
+    );
+    assert_eq!(v(&rest), 0.0, "{rest}");
+    for r in [&developed, &rest] {
+        let rtf = r["sim_s_per_wall_s"].as_f64().expect("real-time factor");
+        let ms = r["ms_per_step"].as_f64().expect("ms");
+        assert!((rtf - r["dt_s"].as_f64().unwrap() / (ms / 1e3)).abs() <= 1e-9 * rtf.max(1.0));
+        assert!(
+            r["measured_density_error_pct"].as_f64().expect("measured") > 0.0,
+            "{r}"
+        );
+        assert!(r["solves_at_cap"].as_u64().is_some(), "{r}");
+    }
+    let o = bench()
+        .args([
+            "scale",
+            "--backend",
+            "cpu",
+            "--sizes",
+            "2000",
+            "--solver",
+            "dfsph",
+        ])
+        .args(["--salva", "1", "--from", "0.1"])
+        .output()
+        .expect("runs");
+    assert!(!o.status.success(), "salva3d is timed from rest only");
+}
