@@ -7,6 +7,7 @@
 #   bash .ci/device/gpu.sh ab              # `scale` at 1M, this commit against .bench/sph_bench_base
 #   bash .ci/device/gpu.sh hydro           # the resting tank on the GPU at H/dp = 24 and 48, 2 s
 #   bash .ci/device/gpu.sh dam             # the dam break on the GPU at a/dp = 40
+#   bash .ci/device/gpu.sh developed       # DFSPH and WCSPH at 100k and 1M, a dam break from 0.3 s
 #
 # Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
 # seconds), and each writes its files as it finishes, so a run cut short keeps what it did.
@@ -62,9 +63,11 @@ for part in "$@"; do
         for r in 1 2 3; do
             for which in base new; do
                 bin=$B; [ "$which" = base ] && bin=.bench/sph_bench_base
+                # both from rest: a binary that knows --from would time a developed flow
+                from=""; $bin scale --help | grep -q -- --from && from="--from 0"
                 for solver in wcsph dfsph; do
                     timeout "${AB_T:-60}" $bin scale --backend gpu --sizes 1000000 \
-                        --solver "$solver" --steps 30 --json \
+                        --solver "$solver" --steps 30 $from --json \
                         >> "$OUT/ab_$which.jsonl" 2>> "$OUT/ab.err"
                 done
             done
@@ -87,7 +90,16 @@ for part in "$@"; do
         timeout "${DAM_T:-200}" $B validate dam-break --backend gpu --resolution 40 --json \
             > "$OUT/dam_gpu_40.json" 2> "$OUT/dam_gpu_40.err"
         stamp "dam 40 rc=$?"; cat "$OUT/dam_gpu_40.json" | tee -a "$L"; echo | tee -a "$L" ;;
-    *) stamp "unknown part $part (want stress, skip, pareto, node, ab, hydro, dam)" ;;
+    developed)
+        # issue 13's benchmark: ms per step, iterations, measured error and the real-time factor
+        # of a developed dam break (timed from 0.3 s simulated), DFSPH at its default tolerance
+        for solver in dfsph wcsph; do
+            timeout "${DEV_T:-150}" $B scale --backend gpu --sizes "${DEV_SIZES:-100000,1000000}" --solver $solver \
+                --steps 30 --from 0.3 --json > "$OUT/developed_gpu_$solver.jsonl" \
+                2> "$OUT/developed_gpu_$solver.err"
+            stamp "developed $solver rc=$?"; tee -a "$L" < "$OUT/developed_gpu_$solver.jsonl"
+        done ;;
+    *) stamp "unknown part $part (want stress, skip, pareto, node, ab, hydro, dam, developed)" ;;
     esac
 done
 stamp end
