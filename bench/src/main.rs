@@ -498,21 +498,19 @@ fn main() -> Result<()> {
                 }
                 return Ok(());
             }
-            sph_bench::scale::run(
-                backend.choice(),
-                &sizes,
+            let options = sph_bench::scale::Options {
                 method,
                 steps,
                 density_tol,
-                salva,
-                from.unwrap_or(if method == Method::Dfsph && salva == 0 {
+                salva_steps: salva,
+                from: from.unwrap_or(if method == Method::Dfsph && salva == 0 {
                     DEVELOPED_FROM
                 } else {
                     0.0
                 }),
-                json,
-            )
-            .map_err(anyhow::Error::msg)?;
+            };
+            sph_bench::scale::run(backend.choice(), &sizes, &options, json)
+                .map_err(anyhow::Error::msg)?;
         }
     }
     Ok(())

@@ -221,16 +221,30 @@ fn developed(
     Ok((Particles::new(initial.capacity, &pos, &vel), dt))
 }
 
+/// What a `scale` run measures besides the sizes and the backend.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// The solver.
+    pub method: Method,
+    /// Timed steps per size (after 5 warm-up steps).
+    pub steps: usize,
+    /// DFSPH density tolerance (%), or the default.
+    pub density_tol: Option<f64>,
+    /// salva3d steps to time on the same scene (0: none).
+    pub salva_steps: usize,
+    /// Simulated time the timed steps start from (s; see the module doc).
+    pub from: f64,
+}
+
 /// One size's row (see the module doc for `from`).
-pub fn run_size(
-    choice: BackendChoice,
-    requested: usize,
-    method: Method,
-    steps: usize,
-    density_tol: Option<f64>,
-    salva_steps: usize,
-    from: f64,
-) -> Result<ScaleRow, String> {
+pub fn run_size(choice: BackendChoice, requested: usize, o: &Options) -> Result<ScaleRow, String> {
+    let Options {
+        method,
+        steps,
+        density_tol,
+        salva_steps,
+        from,
+    } = *o;
     if salva_steps > 0 && from > 0.0 {
         return Err("--salva times both solvers from rest: add --from 0".into());
     }
@@ -402,16 +416,12 @@ fn salva_step_ms(_: &Scene, _: usize, _: usize, _: f32) -> Result<f64, String> {
 pub fn run(
     choice: BackendChoice,
     sizes: &[usize],
-    method: Method,
-    steps: usize,
-    density_tol: Option<f64>,
-    salva_steps: usize,
-    from: f64,
+    o: &Options,
     json: bool,
 ) -> Result<Vec<ScaleRow>, String> {
     let mut rows = Vec::new();
     for &n in sizes {
-        let r = run_size(choice, n, method, steps, density_tol, salva_steps, from)?;
+        let r = run_size(choice, n, o)?;
         if json {
             println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
         } else {

@@ -289,7 +289,7 @@ fn scale_dfsph_times_the_developed_flow_by_default() {
     for r in [&developed, &rest] {
         let rtf = r["sim_s_per_wall_s"].as_f64().expect("real-time factor");
         let ms = r["ms_per_step"].as_f64().expect("ms");
-        assert!((rtf - r["dt_s"].as_f64().unwrap() / (ms / 1e3)).abs() <= 1e-9 * rtf.max(1.0));
+        assert!((rtf - r["dt_s"].as_f64().expect("dt") / (ms / 1e3)).abs() <= 1e-9 * rtf.max(1.0));
         assert!(
             r["measured_density_error_pct"].as_f64().expect("measured") > 0.0,
             "{r}"
