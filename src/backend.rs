@@ -43,7 +43,8 @@ pub struct BackendReport {
     /// False when NaN/Inf appeared.
     pub finite: bool,
     /// The step stopped early because [`StepInput::interrupt`] was raised (CPU backend: at the
-    /// next pass or solve iteration); its state is partial and must be restored.
+    /// next pass or solve iteration; GPU backend: at the start of a DFSPH solve or the next wait
+    /// on a chunk of its iterations); its state is partial and must be restored.
     pub interrupted: bool,
 }
 

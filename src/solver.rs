@@ -714,9 +714,10 @@ impl Simulation {
     }
 
     /// A flag another thread raises to stop the running step early: the CPU backend stops at its
-    /// next pass or solve iteration, [`Simulation::step`] restores the state from before the step
-    /// and returns [`SolverError::Interrupted`] (the GPU backend's steps are not interrupted). The
-    /// raiser clears it once it has done what it interrupted for.
+    /// next pass or solve iteration, the GPU backend where the host waits anyway (the start of a
+    /// DFSPH solve and each chunk of its iterations; a WCSPH step, one submit, runs to its end);
+    /// [`Simulation::step`] restores the state from before the step and returns
+    /// [`SolverError::Interrupted`]. The raiser clears it once it has done what it interrupted for.
     pub fn interrupter(&self) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
         self.interrupt.clone()
     }

@@ -621,3 +621,77 @@ fn requested_frames_are_the_state_after_their_step() {
     }
     assert!(asked.totals.emitted > 0, "the nozzle emitted");
 }
+
+/// A raised interrupter stops a GPU DFSPH step where the host waits on a chunk of solve
+/// iterations (not at the step's end), and the step taken again from the restored state matches
+/// the same step never interrupted (a partial state would not). The node's pause and reset use
+/// this.
+#[test]
+fn an_interrupted_gpu_step_stops_within_its_solve_and_is_taken_again() {
+    if ctx().is_none() {
+        return;
+    }
+    use std::sync::atomic::Ordering;
+    // a tight tolerance, so the solves run many 2-iteration chunks of their own
+    let cfg = CaseConfig {
+        extra: vec![
+            ("dfsph_max_density_error".into(), ParamValue::Double(0.01)),
+            (
+                "dfsph_max_divergence_error".into(),
+                ParamValue::Double(0.001),
+            ),
+            ("dfsph_max_iterations".into(), ParamValue::Integer(300)),
+        ],
+        ..gpu_cfg(Method::Dfsph, 20)
+    };
+    let make = || {
+        Simulation::try_with_backend(hydrostatic::scene(&cfg), |s, p| {
+            make_backend(BackendChoice::Gpu, s, p)
+        })
+        .expect("gpu")
+    };
+    let (mut a, mut b) = (make(), make());
+    for sim in [&mut a, &mut b] {
+        sim.step().expect("warm-up step");
+    }
+    let t0 = std::time::Instant::now();
+    let st = a.step().expect("the reference step");
+    let whole = t0.elapsed();
+    eprintln!(
+        "uninterrupted step: {:.0} ms, {} + {} iterations",
+        whole.as_secs_f64() * 1e3,
+        st.divergence_iterations,
+        st.density_iterations
+    );
+    let t_before = b.time();
+    let flag = b.interrupter();
+    let raiser = {
+        let flag = flag.clone();
+        let after = whole / 5;
+        std::thread::spawn(move || {
+            std::thread::sleep(after);
+            flag.store(true, Ordering::Relaxed);
+        })
+    };
+    let t1 = std::time::Instant::now();
+    let r = b.step();
+    let stopped = t1.elapsed();
+    raiser.join().expect("raiser");
+    eprintln!("interrupted after {:.0} ms", stopped.as_secs_f64() * 1e3);
+    assert!(
+        matches!(r, Err(sph_fluid::solver::SolverError::Interrupted)),
+        "the step was interrupted: {r:?}"
+    );
+    assert!(
+        stopped.as_secs_f64() < 0.6 * whole.as_secs_f64(),
+        "stopped within the step ({stopped:?} of {whole:?})"
+    );
+    assert_eq!((b.steps(), b.time()), (1, t_before), "no step counted");
+    flag.store(false, Ordering::Relaxed);
+    b.step().expect("the step taken again");
+    let d = pos_diff(a.frame(), b.frame());
+    assert!(
+        d < 1e-6,
+        "the retaken step matches the uninterrupted one ({d} m)"
+    );
+}

@@ -7,7 +7,7 @@ use super::layout::{CONTROL_BYTES, Control, f32_down, f32_up};
 use super::stages::Pipe;
 use super::{GpuError, device::dispatch_dims};
 use super::{GpuResult, GpuSolver, MAX_CANDIDATES, MAX_SINKS, SPECULATIVE_ITERS, encoder};
-use crate::backend::{BackendReport, SolveSettings, StepInput};
+use crate::backend::{BackendReport, StepInput};
 use crate::recipe::{Pass, Phase, Recipe, Solve, Stage, Total};
 use crate::uniforms::SimUniforms;
 use glam::Vec4;
@@ -72,7 +72,16 @@ impl GpuSolver {
         }
         for &pass in &input.recipe.passes {
             enc = match pass {
-                Pass::Iterate { solve, body } => self.solve(enc, solve, body, input.solve, z)?,
+                Pass::Iterate { solve, body } => {
+                    if input.interrupted() {
+                        self.submit(enc)?;
+                        return self.abandon_step();
+                    }
+                    match self.solve(enc, solve, body, input, z)? {
+                        Some(next) => next,
+                        None => return self.abandon_step(),
+                    }
+                }
                 _ => {
                     self.record(&mut enc, pass, z, false)?;
                     enc
@@ -80,6 +89,22 @@ impl GpuSolver {
             };
         }
         self.finish_step(enc, z.upper, dropped)
+    }
+
+    /// Ends a step that `StepInput::interrupt` stopped: waits for what was submitted (the state
+    /// saved at its start among it) and frees the readback slots; the caller restores the saved
+    /// state and takes the step again later.
+    fn abandon_step(&mut self) -> GpuResult<BackendReport> {
+        self.ctx.device.poll(wgpu::PollType::wait_indefinitely())?;
+        for s in 0..self.ctrl_slots.len() {
+            self.finish_slot(s)?;
+        }
+        self.ctx.check()?;
+        Ok(BackendReport {
+            finite: true,
+            interrupted: true,
+            ..Default::default()
+        })
     }
 
     /// Uploads a step's candidates, sink boxes, constants and initial control; returns the
@@ -293,15 +318,17 @@ impl GpuSolver {
     /// One DFSPH solve loop: `control.init`, then chunks of iterations of `body`, converged on
     /// the GPU. The first chunk has the last step's iteration count + 2; each further chunk
     /// ([`SPECULATIVE_ITERS`]) is submitted before the host waits on the previous chunk's
-    /// `Control`, so the queue never runs dry.
+    /// `Control`, so the queue never runs dry. Each of those waits is where a raised
+    /// `input.interrupt` stops the step (`None`; the last chunk submitted still runs).
     fn solve(
         &mut self,
         mut enc: wgpu::CommandEncoder,
         solve: Solve,
         body: &'static [Pass],
-        settings: &SolveSettings,
+        input: &StepInput<'_>,
         z: StepSizes,
-    ) -> GpuResult<wgpu::CommandEncoder> {
+    ) -> GpuResult<Option<wgpu::CommandEncoder>> {
+        let settings = input.solve;
         let which = usize::from(solve == Solve::Density);
         let total = settings.max_iters + 1;
         self.current = Pass::Iterate { solve, body };
@@ -325,6 +352,9 @@ impl GpuSolver {
             if c.converged != 0 {
                 break c;
             }
+            if input.interrupted() {
+                return Ok(None);
+            }
             pending = b;
         };
         self.last_iters[which] = match solve {
@@ -332,7 +362,7 @@ impl GpuSolver {
             Solve::Density => c.dens_iters,
         };
         self.last_encoded[which] = encoded;
-        Ok(encoder(&self.ctx, "sph.step"))
+        Ok(Some(encoder(&self.ctx, "sph.step")))
     }
 
     /// Records `k` iterations of a solve loop's `body`.
@@ -470,7 +500,6 @@ impl GpuSolver {
             meas_err: f64::from(c.meas_err),
             meas_max: f32::from_bits(c.meas_max_bits),
             finite: c.nonfinite == 0 && v_max.is_finite(),
-            // a GPU step runs to its end (StepInput::interrupt is a CPU-backend feature)
             interrupted: false,
         })
     }
