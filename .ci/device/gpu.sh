@@ -10,7 +10,8 @@
 #   bash .ci/device/gpu.sh developed       # DFSPH and WCSPH at 100k and 1M, a dam break from 0.3 s
 #
 # Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
-# seconds), and each writes its files as it finishes, so a run cut short keeps what it did.
+# seconds), and each writes its files as it finishes, so a run cut short keeps what it did:
+# they come back packed in $OUT/results.tgz (`tar -xzf results.tgz` here).
 # Dry run here: OUT=/tmp/o SKIP_DEBS=1 STRESS_T=20 SKIP_T=20 PARETO_T=20 bash .ci/device/gpu.sh …
 set -u
 # SKIP_DEBS=1: a dry run on a machine that has its own loader (e.g. lavapipe here).
@@ -22,6 +23,11 @@ export WGPU_BACKEND=vulkan XDG_RUNTIME_DIR=/tmp/xdg
 mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 B=.bench/sph_bench
 L=$OUT/log.txt
+# the device returns at most 8 files: each run writes into $W, and after every part $W is packed
+# into $OUT/results.tgz (beside log.txt and gpu.txt), so a call cut short keeps what it did
+W=${WORK:-/tmp/gpu_work}
+mkdir -p "$W"
+pack() { tar -czf "$OUT/results.tgz" -C "$W" .; }
 t0=$(date +%s)
 stamp() { echo "[$(($(date +%s) - t0)) s] $*" | tee -a "$L"; }
 stamp "start $(date -u) at $(cat .bench/commit.txt 2>/dev/null)"
@@ -33,31 +39,31 @@ for part in "$@"; do
         # 8 shards of 25 cases (seeds 1..200): a shard cut short by its timeout loses only its own
         for s in 1 26 51 76 101 126 151 176; do
             (timeout "${STRESS_T:-120}" $B stress --backend gpu --cases 25 --seed $s --json \
-                > "$OUT/stress_gpu_$s.json" 2> "$OUT/stress_gpu_$s.err"
-             echo "rc=$?" >> "$OUT/stress_gpu_$s.err") &
+                > "$W/stress_gpu_$s.json" 2> "$W/stress_gpu_$s.err"
+             echo "rc=$?" >> "$W/stress_gpu_$s.err") &
         done
         wait
-        stamp "stress done"; tail -qn 2 "$OUT"/stress_gpu_*.err | tee -a "$L" ;;
+        stamp "stress done"; tail -qn 2 "$W"/stress_gpu_*.err | tee -a "$L" ;;
     skip)
         # solver:steps per round (a DFSPH step costs several WCSPH steps)
         for run in wcsph:10 dfsph:5; do
             solver=${run%%:*}
             timeout "${SKIP_T:-70}" $B scale --backend gpu --skip --sizes 1000000 \
                 --solver "$solver" --steps "${run##*:}" --rounds 15 --json \
-                > "$OUT/skip_gpu_$solver.jsonl" 2> "$OUT/skip_gpu_$solver.err"
+                > "$W/skip_gpu_$solver.jsonl" 2> "$W/skip_gpu_$solver.err"
             stamp "skip $solver rc=$?"
         done ;;
     pareto)
         timeout "${PARETO_T:-150}" $B pareto --backend gpu --resolutions 10,20 --json \
-            --out "$OUT/pareto" > "$OUT/pareto_gpu.jsonl" 2> "$OUT/pareto_gpu.err"
+            --out "$W/pareto" > "$W/pareto_gpu.jsonl" 2> "$W/pareto_gpu.err"
         stamp "pareto rc=$?" ;;
     node)
         # DDS stays inside a private network namespace, on loopback only.
         unshare -n bash -c 'ip link set lo up; ip link set lo multicast on;
             ip route add 224.0.0.0/4 dev lo 2>/dev/null;
             ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST timeout 40 .bench/sph_fluid_node --run-secs 15' \
-            > "$OUT/node_auto.log" 2>&1
-        stamp "node rc=$?"; tail -n 5 "$OUT/node_auto.log" | tee -a "$L" ;;
+            > "$W/node_auto.log" 2>&1
+        stamp "node rc=$?"; tail -n 5 "$W/node_auto.log" | tee -a "$L" ;;
     ab)
         # the same scale rows from two binaries, alternated (a change that must not cost time)
         for r in 1 2 3; do
@@ -68,7 +74,7 @@ for part in "$@"; do
                 for solver in wcsph dfsph; do
                     timeout "${AB_T:-60}" $bin scale --backend gpu --sizes 1000000 \
                         --solver "$solver" --steps 30 $from --json \
-                        >> "$OUT/ab_$which.jsonl" 2>> "$OUT/ab.err"
+                        >> "$W/ab_$which.jsonl" 2>> "$W/ab.err"
                 done
             done
             stamp "ab round $r"
@@ -79,7 +85,7 @@ for part in "$@"; do
         # resolutions (default 24 48); HYDRO_DUR the simulated seconds (default 2)
         for solver in ${HYDRO_SOLVERS:-jacobi}; do
             for res in ${HYDRO_RES:-24 48}; do
-                f="$OUT/hydro_gpu_${solver}_$res"
+                f="$W/hydro_gpu_${solver}_$res"
                 timeout "${HYDRO_T:-240}" $B validate hydrostatic --backend gpu --resolution $res \
                     --duration "${HYDRO_DUR:-2}" --set dfsph_linear_solver=$solver --json > "$f.json" 2> "$f.err"
                 stamp "hydro $solver $res rc=$?"; cat "$f.json" | tee -a "$L"; echo | tee -a "$L"
@@ -88,18 +94,19 @@ for part in "$@"; do
     dam)
         # the dam break on the GPU at a/dp = 40 (issue 13: the front error falls with resolution)
         timeout "${DAM_T:-200}" $B validate dam-break --backend gpu --resolution 40 --json \
-            > "$OUT/dam_gpu_40.json" 2> "$OUT/dam_gpu_40.err"
-        stamp "dam 40 rc=$?"; cat "$OUT/dam_gpu_40.json" | tee -a "$L"; echo | tee -a "$L" ;;
+            > "$W/dam_gpu_40.json" 2> "$W/dam_gpu_40.err"
+        stamp "dam 40 rc=$?"; cat "$W/dam_gpu_40.json" | tee -a "$L"; echo | tee -a "$L" ;;
     developed)
         # issue 13's benchmark: ms per step, iterations, measured error and the real-time factor
         # of a developed dam break (timed from 0.3 s simulated), DFSPH at its default tolerance
         for solver in dfsph wcsph; do
             timeout "${DEV_T:-150}" $B scale --backend gpu --sizes "${DEV_SIZES:-100000,1000000}" --solver $solver \
-                --steps 30 --from 0.3 --json > "$OUT/developed_gpu_$solver.jsonl" \
-                2> "$OUT/developed_gpu_$solver.err"
-            stamp "developed $solver rc=$?"; tee -a "$L" < "$OUT/developed_gpu_$solver.jsonl"
+                --steps 30 --from 0.3 --json > "$W/developed_gpu_$solver.jsonl" \
+                2> "$W/developed_gpu_$solver.err"
+            stamp "developed $solver rc=$?"; tee -a "$L" < "$W/developed_gpu_$solver.jsonl"
         done ;;
     *) stamp "unknown part $part (want stress, skip, pareto, node, ab, hydro, dam, developed)" ;;
     esac
+    pack
 done
 stamp end
