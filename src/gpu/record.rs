@@ -95,11 +95,7 @@ impl GpuSolver {
     /// saved at its start among it) and frees the readback slots; the caller restores the saved
     /// state and takes the step again later.
     fn abandon_step(&mut self) -> GpuResult<BackendReport> {
-        self.ctx.device.poll(wgpu::PollType::wait_indefinitely())?;
-        for s in 0..self.ctrl_slots.len() {
-            self.finish_slot(s)?;
-        }
-        self.ctx.check()?;
+        self.drain()?;
         Ok(BackendReport {
             finite: true,
             interrupted: true,
@@ -469,11 +465,7 @@ impl GpuSolver {
         };
         let (k, idx) = self.submit_ctrl(enc)?;
         let c = self.wait_ctrl(k, idx)?;
-        self.ctx.device.poll(wgpu::PollType::wait_indefinitely())?;
-        for s in 0..self.ctrl_slots.len() {
-            self.finish_slot(s)?;
-        }
-        self.ctx.check()?;
+        self.drain()?;
         self.n = c.n.min(cap);
         self.next_id = c.next_id;
         self.version += 1;
@@ -502,6 +494,16 @@ impl GpuSolver {
             finite: c.nonfinite == 0 && v_max.is_finite(),
             interrupted: false,
         })
+    }
+
+    /// Waits for everything submitted, frees every readback slot still mapping (a speculative
+    /// chunk's) and reports what went wrong meanwhile.
+    fn drain(&mut self) -> GpuResult<()> {
+        self.ctx.device.poll(wgpu::PollType::wait_indefinitely())?;
+        for s in 0..self.ctrl_slots.len() {
+            self.finish_slot(s)?;
+        }
+        self.ctx.check()
     }
 
     /// Copies `ctrl` into a free readback slot, submits `enc` and starts mapping the slot.
