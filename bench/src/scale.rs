@@ -196,12 +196,11 @@ pub fn dram_model(
     b + n * 32.0 // check
 }
 
-/// Runs one size.
 /// The scene's particles once `sim` has reached `from` seconds on `choice`'s backend, with the
 /// time step it would take next; the initial particles and the start-up step for `from = 0`.
 fn developed(
     choice: BackendChoice,
-    scene: Scene,
+    scene: &Scene,
     from: f64,
     initial: Particles,
     start_dt: f64,
@@ -209,7 +208,7 @@ fn developed(
     if from <= 0.0 {
         return Ok((initial, start_dt));
     }
-    let mut sim = Simulation::try_with_backend(scene, |s, p| make_backend(choice, s, p))
+    let mut sim = Simulation::try_with_backend(scene.clone(), |s, p| make_backend(choice, s, p))
         .map_err(|e| e.to_string())?;
     while sim.time() < from {
         sim.step().map_err(|e| e.to_string())?;
@@ -258,8 +257,7 @@ pub fn run_size(choice: BackendChoice, requested: usize, o: &Options) -> Result<
     let start_dt = sim
         .adaptive_dt()
         .min(sim.params().cfl * DP / v_est.max(1e-6));
-    let scene_again = scene(requested, method, density_tol);
-    let (particles, dt) = developed(choice, scene_again, from, initial, start_dt)?;
+    let (particles, dt) = developed(choice, sim.scene(), from, initial, start_dt)?;
     let v_max_start = particles.vel[..particles.n]
         .iter()
         .map(|v| f64::from(v.truncate().length()))

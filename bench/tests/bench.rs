@@ -216,11 +216,9 @@ fn scale_skip_switched_off_features_run_no_stages() {
     }
 }
 
-/// `scale --salva` times salva3d on the same scene and reports the ratio.
-#[cfg(feature = "salva")]
-#[test]
-fn scale_cpu_reports_the_salva3d_ratio() {
-    let o = bench()
+/// `sph_bench scale --backend cpu --sizes 2000 --solver dfsph` with `extra` arguments.
+fn scale_dfsph_2000(extra: &[&str]) -> std::process::Output {
+    bench()
         .args([
             "scale",
             "--backend",
@@ -229,22 +227,26 @@ fn scale_cpu_reports_the_salva3d_ratio() {
             "2000",
             "--solver",
             "dfsph",
-            "--steps",
-            "2",
-            "--salva",
-            "2",
-            "--json",
         ])
+        .args(extra)
         .output()
-        .expect("runs");
+        .expect("runs")
+}
+
+/// The first JSON row of a successful `scale` run.
+fn first_row(o: &std::process::Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_str(
-        String::from_utf8_lossy(&o.stdout)
-            .lines()
-            .next()
-            .expect("a row"),
-    )
-    .expect("JSON");
+    let out = String::from_utf8_lossy(&o.stdout);
+    serde_json::from_str(out.lines().next().expect("a row")).expect("JSON")
+}
+
+/// `scale --salva` times salva3d on the same scene and reports the ratio.
+#[cfg(feature = "salva")]
+#[test]
+fn scale_cpu_reports_the_salva3d_ratio() {
+    let r = first_row(&scale_dfsph_2000(&[
+        "--steps", "2", "--salva", "2", "--json",
+    ]));
     let ours = r["ms_per_step"].as_f64().expect("ours");
     let theirs = r["salva_ms_per_step"].as_f64().expect("salva3d");
     let q = r["salva_ratio"].as_f64().expect("ratio");
@@ -257,27 +259,10 @@ fn scale_cpu_reports_the_salva3d_ratio() {
 /// measured error and the real-time factor.
 #[test]
 fn scale_dfsph_times_the_developed_flow_by_default() {
-    let row = |extra: &[&str]| -> serde_json::Value {
-        let mut args = vec![
-            "scale",
-            "--backend",
-            "cpu",
-            "--sizes",
-            "2000",
-            "--solver",
-            "dfsph",
-            "--steps",
-            "2",
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        let o = bench().args(&args).output().expect("runs");
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let out = String::from_utf8_lossy(&o.stdout);
-        serde_json::from_str(out.lines().next().expect("a row")).expect("JSON")
-    };
-    let developed = row(&[]);
-    let rest = row(&["--from", "0"]);
+    let developed = first_row(&scale_dfsph_2000(&["--steps", "2", "--json"]));
+    let rest = first_row(&scale_dfsph_2000(&[
+        "--steps", "2", "--json", "--from", "0",
+    ]));
     assert_eq!(developed["from_s"].as_f64(), Some(0.3), "{developed}");
     assert_eq!(rest["from_s"].as_f64(), Some(0.0), "{rest}");
     let v = |r: &serde_json::Value| r["v_max_start"].as_f64().expect("v_max_start");
@@ -296,18 +281,6 @@ fn scale_dfsph_times_the_developed_flow_by_default() {
         );
         assert!(r["solves_at_cap"].as_u64().is_some(), "{r}");
     }
-    let o = bench()
-        .args([
-            "scale",
-            "--backend",
-            "cpu",
-            "--sizes",
-            "2000",
-            "--solver",
-            "dfsph",
-        ])
-        .args(["--salva", "1", "--from", "0.1"])
-        .output()
-        .expect("runs");
+    let o = scale_dfsph_2000(&["--salva", "1", "--from", "0.1"]);
     assert!(!o.status.success(), "salva3d is timed from rest only");
 }
