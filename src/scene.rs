@@ -512,11 +512,19 @@ fn inside(p: Vec3, min: Vec3, max: Vec3) -> bool {
     p.cmpge(min).all() && p.cmple(max).all()
 }
 
-/// Lattice points `min + (i + 1/2) dp` inside `[min, max]` along one axis.
+/// Lattice points `min + (i + 1/2) dp` inside `[min, max]` along one axis: one per whole cell
+/// of size dp, where a cell short by less than [`CELL_SLACK`] of dp counts as whole.
 fn axis_points(min: f64, max: f64, dp: f64) -> Vec<f64> {
-    let n = ((max - min) / dp + 1e-6).floor() as i64;
+    let n = ((max - min) / dp + CELL_SLACK).floor() as i64;
     (0..n).map(|i| min + (i as f64 + 0.5) * dp).collect()
 }
+
+/// How much of a lattice cell may be missing at the end of an axis and still count as whole.
+/// The walls are sampled from the domain in f32, whose rounding leaves 0.2 m / (0.2/48 m) at
+/// 47.99998 cells: with a slack of 1e-6 the floor lost its last row of samples under the fluid's
+/// last column at H/dp = 48, and the bottom edges and corners on the far side leaked (about
+/// 100 000 escape corrections in 0.3 s of the resting tank; docs/solver).
+const CELL_SLACK: f64 = 1e-3;
 
 /// Fills a box with particles on the dp lattice anchored at its lower corner.
 pub fn fill_box(min: &[f64; 3], max: &[f64; 3], dp: f64, out: &mut Vec<Vec3>) {
