@@ -5,7 +5,7 @@
 use crate::emit::SinkDef;
 use crate::grid::Grid;
 use crate::particles::Particles;
-use crate::recipe::Recipe;
+use crate::recipe::{Features, Recipe};
 use crate::scene::Obstacle;
 use crate::uniforms::SimUniforms;
 use glam::{Vec3, Vec4};
@@ -100,6 +100,11 @@ pub struct Frame {
     pub steps: u64,
 }
 
+/// Why a backend cannot run a recipe (see [`Backend::supports`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct Unsupported(pub String);
+
 /// A step backend: the CPU reference (`cpu/`) or the GPU (`gpu/`). It owns the particle state;
 /// `solver::Simulation` owns everything else and calls it once per step.
 pub trait Backend: Send {
@@ -138,6 +143,11 @@ pub trait Backend: Send {
     /// Compute dispatches the last step recorded (GPU); `None` where there are none (CPU).
     fn dispatch_count(&self) -> Option<usize> {
         None
+    }
+    /// Whether this backend can run the steps of `features`, or why not (a stage without a
+    /// form on it: [`Features::cpu_only`]).
+    fn supports(&self, _features: &Features) -> Result<(), Unsupported> {
+        Ok(())
     }
     /// What runs the steps, for logs: `cpu`, or `gpu` with the adapter.
     fn describe(&self) -> String {

@@ -35,6 +35,26 @@ pub const DENSITY_WARM_START: f32 = 0.8;
 /// the first accelerated one): the first iterations settle the free-surface active set.
 pub const CHEBYSHEV_DELAY: u32 = 2;
 
+/// The two-level solve's node spacing, in supports h: trilinear hat functions on nodes 2h apart
+/// (`cpu::coarse`).
+pub const COARSE_SPACING_H: f32 = 2.0;
+
+/// The coarse solve's relative residual (BiCGSTAB in f64) and its iteration cap; the coarse
+/// systems of the resting tank took 10–12 iterations at H/dp = 24.
+pub const COARSE_TOL: f64 = 1e-6;
+/// See [`COARSE_TOL`].
+pub const COARSE_MAX_ITERS: u32 = 500;
+
+/// The coarse operator is kept from step to step until the fastest particle may have moved this
+/// fraction of the node spacing since it was built (Σ dt · max |v|), or the coarse field's weight
+/// on the nodes, Σ_i φ_J(x_i) over its particles, has changed by more than
+/// [`COARSE_REBUILD_SET`] of its total (L1). The field's set changes in a start-up transient
+/// while its size stays put: a rule on the particle count alone reused an operator built for
+/// another set, and the resting tank at H/dp = 48 blew up at step 9.
+pub const COARSE_REBUILD_DRIFT: f32 = 0.25;
+/// See [`COARSE_REBUILD_DRIFT`].
+pub const COARSE_REBUILD_SET: f32 = 0.02;
+
 /// The Chebyshev parameter t = ((1 − √(1 − ρ²))/ρ)² = e^(−2 acosh(1/ρ)) of a relaxed Jacobi
 /// iteration of spectral radius `rho` (0 ≤ ρ < 1; t = 0 at ρ = 0, plain Jacobi).
 pub fn chebyshev_t(rho: f32) -> f32 {

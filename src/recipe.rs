@@ -73,6 +73,8 @@ stages! {
     PressureAccel => "pressure_accel",
     /// Chebyshev acceleration of a DFSPH solve's Jacobi iterates.
     Chebyshev => "chebyshev",
+    /// The two-level solve's coarse-grid correction (CPU only for now).
+    Coarse => "coarse",
     /// Laminar and XSPH viscosity.
     Viscosity => "viscosity",
     /// Surface normals (Akinci 2013).
@@ -93,6 +95,12 @@ stages! {
     Sink => "sink",
     /// The NaN/Inf guard and the largest speed.
     Check => "check",
+}
+
+impl Stage {
+    /// Stages with a CPU twin and no WGSL form yet: a recipe that holds one runs on the CPU
+    /// backend only ([`Features::cpu_only`]).
+    pub const CPU_ONLY: &[Stage] = &[Stage::Coarse];
 }
 
 impl std::fmt::Display for Stage {
@@ -199,6 +207,9 @@ pub enum Pass {
     /// Combines the iteration's Jacobi iterate with the one before (`chebyshev`, particles and
     /// walls).
     Chebyshev(Solve),
+    /// The coarse-grid correction of a solve (`coarse`): a Jacobi-like update of κ (or κᵛ) from
+    /// a Galerkin coarse system, applied by the `wall_pressure` and `pressure_accel` after it.
+    Coarse(Solve),
     /// A DFSPH solve: runs `body` until a [`Pass::Converged`] in it stops the loop.
     Iterate {
         /// Which solve (its tolerance and iteration count).
@@ -282,6 +293,7 @@ impl Pass {
             Pass::WallPressure(_) => &[Stage::WallPressure],
             Pass::PressureAccel => &[Stage::PressureAccel],
             Pass::ChebyshevStart(_) | Pass::Chebyshev(_) => &[Stage::Chebyshev],
+            Pass::Coarse(_) => &[Stage::Coarse],
             Pass::Predict(Solve::Divergence) => &[Stage::Divergence],
             Pass::Predict(Solve::Density) | Pass::Tait => &[Stage::Pressure],
             Pass::Converged(_) | Pass::Excess => &[Stage::Reduce, Stage::Control],
@@ -363,15 +375,45 @@ impl Features {
     /// A solve loop after its warm start, in the linear solver's form.
     fn solve(&self, r: &mut Vec<Pass>, solve: Solve) {
         let body = match (self.linear_solver, solve) {
-            (LinearSolver::Jacobi, Solve::Divergence) => DIVERGENCE_ITERATION,
-            (LinearSolver::Jacobi, Solve::Density) => DENSITY_ITERATION,
+            (LinearSolver::Jacobi | LinearSolver::TwoLevel, Solve::Divergence) => {
+                DIVERGENCE_ITERATION
+            }
+            (LinearSolver::Jacobi | LinearSolver::TwoLevel, Solve::Density) => DENSITY_ITERATION,
             (LinearSolver::Chebyshev, Solve::Divergence) => DIVERGENCE_ITERATION_CHEBYSHEV,
             (LinearSolver::Chebyshev, Solve::Density) => DENSITY_ITERATION_CHEBYSHEV,
         };
-        if self.linear_solver == LinearSolver::Chebyshev {
-            r.push(Pass::ChebyshevStart(solve));
+        match self.linear_solver {
+            LinearSolver::Chebyshev => r.push(Pass::ChebyshevStart(solve)),
+            LinearSolver::TwoLevel => {
+                let total = match solve {
+                    Solve::Divergence => Total::KappaV,
+                    Solve::Density => Total::Kappa,
+                };
+                r.extend([
+                    Pass::Coarse(solve),
+                    Pass::WallPressure(total),
+                    Pass::PressureAccel,
+                ]);
+            }
+            LinearSolver::Jacobi => {}
         }
         r.push(Pass::Iterate { solve, body });
+    }
+
+    /// The passes of the recipe the GPU backend cannot record yet, by name (empty: it runs on
+    /// both backends). The coarse correction has no WGSL form: a GPU simulation rejects the
+    /// `twolevel` solver with this list in its reason.
+    pub fn cpu_only(&self) -> Vec<&'static str> {
+        let mut out: Vec<&'static str> = self
+            .recipe()
+            .all_passes()
+            .iter()
+            .flat_map(|p| p.stages().iter().copied())
+            .filter(|s| Stage::CPU_ONLY.contains(s))
+            .map(Stage::name)
+            .collect();
+        out.dedup();
+        out
     }
 }
 

@@ -9,7 +9,7 @@ use crate::backend::{Backend, BackendReport, Frame, SolveSettings, Statics, Step
 use crate::cpu::CpuSolver;
 use crate::emit::{Emitter, EmitterDef, SinkDef};
 use crate::grid::Grid;
-use crate::params::{FluidParams, Method, ParamError};
+use crate::params::{FluidParams, LinearSolver, Method, ParamError};
 use crate::particles::Particles;
 use crate::physics::{DENSITY_WARM_START, TAIT_GAMMA};
 use crate::recipe::{Features, Recipe, Solve, Stage};
@@ -136,7 +136,8 @@ impl Simulation {
 
     /// Builds a simulation of a scene on the backend `make` returns, or `make`'s error (the GPU
     /// backend's typed error, so the caller can fall back to the CPU).
-    pub fn try_with_backend<E>(
+    /// A backend that cannot run the scene's recipe (`Backend::supports`) is an error too.
+    pub fn try_with_backend<E: From<crate::backend::Unsupported>>(
         scene: Scene,
         make: impl FnOnce(&Statics, Particles) -> Result<Box<dyn Backend>, E>,
     ) -> Result<Simulation, E> {
@@ -153,7 +154,10 @@ impl Simulation {
         });
         match err {
             Some(e) => Err(e),
-            None => Ok(sim),
+            None => {
+                sim.backend.supports(&sim.features())?;
+                Ok(sim)
+            }
         }
     }
 
@@ -346,7 +350,12 @@ impl Simulation {
         changes: impl crate::params::ParamUpdate,
     ) -> Result<(), ParamError> {
         let before = self.params.method();
-        self.params = changes.apply_to(&self.params)?.into_inner();
+        let next = changes.apply_to(&self.params)?.into_inner();
+        let old = std::mem::replace(&mut self.params, next);
+        if let Err(e) = self.backend.supports(&self.features()) {
+            self.params = old;
+            return Err(ParamError::Contradiction(e.0));
+        }
         self.derive_constants();
         let after = self.params.method();
         if before != after {
@@ -520,6 +529,12 @@ impl Simulation {
         }
         let mut dt = p.dt_max;
         let method = p.method();
+        if method == Method::Dfsph && p.linear_solver() == LinearSolver::TwoLevel {
+            // The two-level solve is stable only below dt ≈ 0.4 dp/√(gH): at H/dp = 24 the
+            // resting tank breathed and burst at 5 ms and was calm at 3 ms (docs/solver). Its
+            // CFL speed is at least the free-fall speed of the scene's deepest drop, √(2 g H).
+            v_max = v_max.max(self.v_est);
+        }
         if method != Method::Seed && v_max > 0.0 {
             dt = dt.min(p.cfl * dp / v_max);
         }

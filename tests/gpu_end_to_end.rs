@@ -30,6 +30,58 @@ fn gpu_cfg(m: Method, res: usize) -> CaseConfig {
     }
 }
 
+/// A stage without a WGSL form (`Stage::CPU_ONLY`: the two-level solve's `coarse`) keeps its
+/// recipe off the GPU with a reason: a GPU simulation of a scene that asks for it is not made,
+/// and a running one rejects the parameter and keeps stepping with its old value.
+#[test]
+fn the_gpu_rejects_a_recipe_with_a_cpu_only_stage() {
+    if ctx().is_none() {
+        return;
+    }
+    let twolevel = (
+        "dfsph_linear_solver".to_string(),
+        ParamValue::String("twolevel".into()),
+    );
+    let mut cfg = gpu_cfg(Method::Dfsph, 8);
+    cfg.extra = vec![twolevel.clone()];
+    let err = match cfg.simulation(hydrostatic::scene(&cfg)) {
+        Ok(_) => panic!("a GPU simulation with the twolevel solver was made"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        err.contains("coarse") && err.contains("cpu"),
+        "the reason names the stage and the way out: {err}"
+    );
+    let cfg = gpu_cfg(Method::Dfsph, 8);
+    let mut sim = cfg
+        .simulation(hydrostatic::scene(&cfg))
+        .expect("gpu jacobi");
+    assert_eq!(sim.backend_name(), "gpu");
+    let err = sim
+        .set_params(&[twolevel][..])
+        .expect_err("rejected on the GPU");
+    assert!(err.to_string().contains("coarse"), "{err}");
+    assert_eq!(sim.params().dfsph_linear_solver, "jacobi");
+    sim.step().expect("steps on with jacobi");
+    let cfg = CaseConfig {
+        extra: vec![(
+            "dfsph_linear_solver".to_string(),
+            ParamValue::String("twolevel".into()),
+        )],
+        ..CaseConfig::new(Method::Dfsph, 8)
+    };
+    let mut cpu = cfg
+        .simulation(hydrostatic::scene(&cfg))
+        .expect("cpu twolevel");
+    assert!(cpu.last_recipe().is_none());
+    cpu.step().expect("the CPU runs it");
+    assert!(
+        cpu.last_recipe()
+            .expect("stepped")
+            .contains(|p| matches!(p, Pass::Coarse(_)))
+    );
+}
+
 #[test]
 fn dam_break_on_gpu_matches_cpu_metrics() {
     if ctx().is_none() {

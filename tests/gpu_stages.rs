@@ -810,14 +810,14 @@ fn every_pass_has_a_parity_case() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
     let mut seen = std::collections::BTreeSet::new();
     for method in [Method::Dfsph, Method::Wcsph, Method::Seed] {
-        for bits in 0..32u32 {
+        for bits in 0..48u32 {
             let f = Features {
                 method,
-                linear_solver: if bits & 16 != 0 {
-                    LinearSolver::Chebyshev
-                } else {
-                    LinearSolver::Jacobi
-                },
+                linear_solver: [
+                    LinearSolver::Jacobi,
+                    LinearSolver::Chebyshev,
+                    LinearSolver::TwoLevel,
+                ][bits as usize / 16],
                 viscosity: bits & 1 != 0,
                 surface_tension: bits & 2 != 0,
                 emitters: bits & 4 != 0,
@@ -859,6 +859,8 @@ fn parity_case(pass: &Pass) -> &'static str {
             "gpu_stages::wall_pressure_and_pressure_accel_match_cpu"
         }
         Pass::ChebyshevStart(_) | Pass::Chebyshev(_) => "gpu_stages::chebyshev_matches_cpu",
+        // CPU only (`Stage::CPU_ONLY`): the test is that the GPU refuses it with a reason
+        Pass::Coarse(_) => "gpu_end_to_end::the_gpu_rejects_a_recipe_with_a_cpu_only_stage",
         Pass::Predict(Solve::Divergence) => "gpu_stages::divergence_matches_cpu",
         Pass::Predict(Solve::Density) | Pass::Tait => "gpu_stages::pressure_matches_cpu",
         // the density warm start is fused into the kick

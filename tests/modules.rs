@@ -150,15 +150,23 @@ fn modules_form_no_cycle_and_the_backends_do_not_import_each_other() {
     }
 }
 
-/// Every stage of the vocabulary has its WGSL file, and its CPU twin except the GPU's own
-/// helpers (`reduce`, `control`: the CPU sums and tests inside its interpreter).
+/// Every stage of the vocabulary has its WGSL file, except those declared CPU only
+/// (`Stage::CPU_ONLY`, which the GPU refuses with a reason), and its CPU twin except the GPU's
+/// own helpers (`reduce`, `control`: the CPU sums and tests inside its interpreter).
 #[test]
 fn every_stage_has_its_shader_and_its_cpu_twin() {
     use sph_fluid::recipe::Stage;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     for s in Stage::ALL {
         let wgsl = root.join(format!("shaders/{}.wgsl", s.name()));
-        assert!(wgsl.exists(), "{s}: no {}", wgsl.display());
+        assert_eq!(
+            wgsl.exists(),
+            !Stage::CPU_ONLY.contains(s),
+            "{s}: {} exists: {} (CPU only: {:?})",
+            wgsl.display(),
+            wgsl.exists(),
+            Stage::CPU_ONLY
+        );
         let cpu = root.join(format!("src/cpu/{}.rs", s.name()));
         let gpu_only = matches!(s, Stage::Reduce | Stage::Control);
         assert_eq!(

@@ -155,6 +155,22 @@ fn chebyshev_cuts_the_iterations_of_a_small_resting_tank() {
     );
 }
 
+/// `dfsph_linear_solver = twolevel` holds the tank (the bars of [`resting_column`]) at H/dp = 12
+/// and 24 in at most 3 density iterations per step at both: the coarse correction takes the
+/// column's level, so the count does not grow with the resolution (measured, 2-core VM: 2.1 and
+/// 2.0; Jacobi 20.6 and 25.2).
+#[test]
+fn twolevel_holds_the_column_in_a_few_iterations_at_every_resolution() {
+    let twolevel = [("dfsph_linear_solver", ParamValue::String("twolevel".into()))];
+    for res in [12, 24] {
+        let its = resting_column(res, &twolevel);
+        assert!(
+            its <= 3.0,
+            "H/dp = {res}: {its:.1} density iterations per step"
+        );
+    }
+}
+
 #[test]
 fn a_resting_column_holds_its_pressure_at_every_step_and_resolution() {
     let iterations: Vec<f64> = [12usize, 24]

@@ -8,6 +8,7 @@ pub mod cell_id;
 pub mod cell_range;
 pub mod chebyshev;
 pub mod check;
+pub mod coarse;
 pub mod common;
 pub mod density;
 pub mod dfsph_alpha;
@@ -90,6 +91,8 @@ pub struct CpuSolver {
     /// The step's neighbour pairs (DFSPH only): built by `density`, invalidated when particles
     /// move, appear or go.
     nl: NeighborList,
+    /// The two-level solve's coarse systems, one per solve (`dfsph_linear_solver = twolevel`).
+    coarse: [coarse::Coarse; 2],
     flags: Vec<u32>,
     remove: Vec<bool>,
     scratch: reorder::Scratch,
@@ -128,6 +131,7 @@ impl CpuSolver {
             },
             iter: 0,
             nl: NeighborList::default(),
+            coarse: Default::default(),
             flags: vec![0; cap],
             remove: vec![false; cap],
             saved: None,
@@ -255,6 +259,18 @@ impl CpuSolver {
             Pass::Density => self.compute_density(u, statics),
             Pass::DfsphAlpha => dfsph_alpha::dfsph_alpha(&ctx, &self.density, &mut self.alpha),
             Pass::WarmStart(solve) => self.warm_start(solve),
+            Pass::Coarse(solve) => {
+                let kappa = match solve {
+                    Solve::Divergence => &mut self.p.kappa_v,
+                    Solve::Density => &mut self.p.kappa,
+                };
+                let fields = coarse::Fields {
+                    vel: &self.p.vel,
+                    density: &self.density,
+                    nbr: &self.nbr,
+                };
+                self.coarse[solve as usize].correct(&ctx, solve, fields, kappa, &mut self.pr);
+            }
             Pass::ResetWalls => self.wall.begin(),
             Pass::WallPressure(total) => self.wall_pressure(u, bnd, total),
             Pass::PressureAccel => pressure_accel::pressure_accel(
@@ -545,6 +561,10 @@ impl Backend for CpuSolver {
         Ok(Box::new(CpuSolver::new(statics, p)))
     }
     fn step(&mut self, input: &StepInput<'_>) -> BackendReport {
+        if !input.recipe.contains(|p| matches!(p, Pass::Coarse(_))) {
+            // kept operators follow the particles only while the corrections run
+            self.coarse.iter_mut().for_each(coarse::Coarse::invalidate);
+        }
         self.step_impl(input)
     }
     fn len(&self) -> usize {
@@ -558,6 +578,7 @@ impl Backend for CpuSolver {
     }
     fn restore_saved(&mut self) {
         self.nl.invalidate();
+        self.coarse.iter_mut().for_each(coarse::Coarse::invalidate);
         if let Some(s) = &self.saved {
             self.p.clone_from(s);
         }
@@ -584,6 +605,7 @@ impl Backend for CpuSolver {
     }
     fn load(&mut self, p: &Particles) {
         self.nl.invalidate();
+        self.coarse.iter_mut().for_each(coarse::Coarse::invalidate);
         self.p.clone_from(p);
     }
 }

@@ -40,6 +40,9 @@ fn wanted(policy: &str) -> String {
 /// Errors at the boundary of the GPU module.
 #[derive(Debug, Error)]
 pub enum GpuError {
+    /// The GPU backend cannot run the scene's recipe (a stage with no WGSL form yet).
+    #[error(transparent)]
+    Unsupported(#[from] crate::backend::Unsupported),
     /// No adapter matched the backend mask and the adapter policy.
     #[error(
         "no suitable GPU adapter ({}, backends {backends}): {detail}",

@@ -39,7 +39,9 @@ pub mod wgsl;
 pub use device::{AdapterPolicy, GpuContext};
 pub use error::{GpuError, GpuResult};
 
-use crate::backend::{Backend, BackendReport, Frame, SolveSettings, Statics, StepInput, Unmade};
+use crate::backend::{
+    Backend, BackendReport, Frame, SolveSettings, Statics, StepInput, Unmade, Unsupported,
+};
 use crate::particles::Particles;
 use crate::recipe::{Pass, Phase, Stage};
 use crate::uniforms::SimUniforms;
@@ -453,6 +455,18 @@ impl GpuSolver {
 impl Backend for GpuSolver {
     fn name(&self) -> &'static str {
         "gpu"
+    }
+    fn supports(&self, features: &crate::recipe::Features) -> Result<(), Unsupported> {
+        let missing = features.cpu_only();
+        if missing.is_empty() {
+            return Ok(());
+        }
+        Err(Unsupported(format!(
+            "the GPU backend has no WGSL form of stage {} yet (dfsph_linear_solver = {}): \
+             run it on backend cpu, or choose another dfsph_linear_solver",
+            missing.join(", "),
+            features.linear_solver
+        )))
     }
     fn dispatch_count(&self) -> Option<usize> {
         Some(self.trace.len())

@@ -220,6 +220,12 @@ impl GpuSolver {
             // fused into the pass before it: dfsph_alpha (κᵛ) and the kick (κ)
             Pass::DfsphAlpha => self.dispatch(enc, Pipe::DfsphAlpha, particles)?,
             Pass::WarmStart(_) => {}
+            // `Backend::supports` keeps a recipe with it off the GPU
+            Pass::Coarse(_) => {
+                return Err(GpuError::Unsupported(crate::backend::Unsupported(
+                    "the GPU backend has no WGSL form of stage coarse".into(),
+                )));
+            }
             Pass::ResetWalls => enc.clear_buffer(self.bufs.get("bapplied")?, 0, None),
             Pass::WallPressure(total) => {
                 let pipe = match total {
