@@ -44,6 +44,16 @@ pub const COARSE_SPACING_H: f32 = 2.0;
 pub const COARSE_TOL: f64 = 1e-6;
 /// See [`COARSE_TOL`].
 pub const COARSE_MAX_ITERS: u32 = 500;
+/// The coarse field's nodes: those whose hat function holds at least this fraction of a bulk
+/// node's particle weight Σ_i φ_J(x_i) (the rest, nodes the field barely touches, are held at
+/// 0). With every node of nonzero diagonal, M had near-null modes at the field's edge: at
+/// H/dp = 48 BiCGSTAB ran to its cap and returned |x| ~ 1e7 at a small residual.
+pub const COARSE_MIN_FILL: f32 = 1.0 / 16.0;
+
+/// A coarse solve that ends above this relative residual is not applied: a kept operator is
+/// rebuilt and solved once more, and if that fails too the Jacobi iterations go on alone. At
+/// H/dp = 48 a kept operator once ran BiCGSTAB to its cap and returned |x| ~ 1e13.
+pub const COARSE_ACCEPT: f64 = 1e-2;
 
 /// The coarse operator is kept from step to step until the fastest particle may have moved this
 /// fraction of the node spacing since it was built (Σ dt · max |v|), or the coarse field's weight

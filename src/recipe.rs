@@ -20,6 +20,11 @@
 //!
 //! The compiler walks you through 5 and 6: both interpreters and `parity_case` match every
 //! [`Pass`] without a wildcard.
+//!
+//! A stage may start on the CPU alone (the seed's advice: the CPU first): list it in
+//! [`Stage::CPU_ONLY`] instead of steps 1 and 4. The GPU backend then refuses a recipe that holds
+//! it, with the stage's name in the reason ([`Features::cpu_only`]), and its parity case is the
+//! test of that refusal.
 
 use crate::params::{LinearSolver, Method};
 use serde::Serialize;

@@ -18,19 +18,21 @@
 //!   `divergence` / `pressure`. Measured against the change the fine stages produce, Mδ agreed to
 //!   0.02–0.5 % in density solves. M is a sum over particles of the outer products of each
 //!   particle's rows of Pᵀ D and G P, which touch its 4 × 4 × 4 nodes, so a node couples to the
-//!   7 × 7 × 7 around it. It is kept from step to step while the particles have moved less than
-//!   [`COARSE_REBUILD_DRIFT`] of the node spacing and the field's weight on the nodes,
-//!   Σ_i φ_J(x_i) over its particles, has changed by less than [`COARSE_REBUILD_SET`] (L1).
+//!   7 × 7 × 7 around it. Nodes the field barely touches (less than [`COARSE_MIN_FILL`] of a
+//!   bulk node's weight Σ_i φ_J(x_i)) are held at 0. M is kept from step to step while the
+//!   particles have moved less than [`COARSE_REBUILD_DRIFT`] of the node spacing and the field's
+//!   node weights have changed by less than [`COARSE_REBUILD_SET`] (L1).
 //! - **A correction** restricts the residual r (the predicted density error, or the velocity
 //!   divergence, with the Jacobi stage's complementarity), solves M δ = −Pᵀ r / dtᵏ (k = 2 for
 //!   the density solve, 1 for the divergence solve) with Jacobi-preconditioned BiCGSTAB in f64 to
 //!   [`COARSE_TOL`], adds ρ P δ to κ, projected at κ ≥ 0, and leaves the applied change over ρ in
 //!   `pr`, like a Jacobi iteration: the recipe's `wall_pressure` and `pressure_accel` apply it.
+//!   A solve that ends above [`COARSE_ACCEPT`] is retried once on a fresh M, then dropped.
 
 use super::common::Ctx;
 use crate::physics::{
-    COARSE_MAX_ITERS, COARSE_REBUILD_DRIFT, COARSE_REBUILD_SET, COARSE_SPACING_H, COARSE_TOL,
-    MIN_DIVERGENCE_NEIGHBORS,
+    COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_MIN_FILL, COARSE_REBUILD_DRIFT, COARSE_REBUILD_SET,
+    COARSE_SPACING_H, COARSE_TOL, MIN_DIVERGENCE_NEIGHBORS,
 };
 use crate::recipe::Solve;
 use glam::{IVec3, Vec3, Vec4};
@@ -143,36 +145,25 @@ impl Coarse {
         self.drift += ctx.u.dt * v_max;
         let spacing = COARSE_SPACING_H * ctx.h;
         let fresh = !self.built || self.spacing != spacing || self.origin != ctx.g.origin;
-        let weights = if fresh {
-            Vec::new()
-        } else {
-            self.field_weights(ctx)
-        };
-        let changed = if fresh {
-            f64::INFINITY
-        } else {
-            let (d, t) = weights
-                .iter()
-                .zip(&self.built_weights)
-                .fold((0.0, 0.0), |(d, t), (a, b)| (d + (a - b).abs(), t + b));
-            d / t.max(1e-300)
-        };
-        if fresh
-            || changed > f64::from(COARSE_REBUILD_SET)
-            || self.drift > COARSE_REBUILD_DRIFT * spacing
-        {
+        let rebuilt = fresh
+            || self.field_change(ctx) > f64::from(COARSE_REBUILD_SET)
+            || self.drift > COARSE_REBUILD_DRIFT * spacing;
+        if rebuilt {
             self.build(ctx, f.density, spacing);
-            // the same lattice unless it was fresh
-            self.built_weights = if fresh {
-                self.field_weights(ctx)
-            } else {
-                weights
-            };
-            self.drift = 0.0;
         }
         let b = self.restrict(ctx, solve);
         let mut x = vec![0.0f64; self.n_nodes()];
-        self.solve(&b, &mut x);
+        let mut rel = self.solve(&b, &mut x);
+        if rel > COARSE_ACCEPT && !rebuilt {
+            // a kept operator that no longer fits: build it for this state and solve again
+            self.build(ctx, f.density, spacing);
+            rel = self.solve(&b, &mut x);
+        }
+        if rel > COARSE_ACCEPT {
+            // no usable correction: the Jacobi iterations go on alone
+            x.fill(0.0);
+            self.built = false;
+        }
         let (origin, dims) = (self.origin, self.dims);
         let inside = &self.inside;
         kappa[..n]
@@ -211,6 +202,17 @@ impl Coarse {
             }
         }
         out
+    }
+
+    /// How far the coarse field's node weights moved from those `m` was built for: the L1
+    /// change over their total (on the built lattice).
+    fn field_change(&self, ctx: &Ctx<'_>) -> f64 {
+        let (d, t) = self
+            .field_weights(ctx)
+            .iter()
+            .zip(&self.built_weights)
+            .fold((0.0, 0.0), |(d, t), (a, b)| (d + (a - b).abs(), t + b));
+        d / t.max(1e-300)
     }
 
     /// The running solve's residual per particle (none where κ = 0 and the fluid expands, the
@@ -373,14 +375,17 @@ impl Coarse {
                 .zip(mat.par_iter())
                 .for_each(|(o, v)| *o += v);
         }
-        let dmax = (0..nn)
-            .map(|r| self.m[r * STENCIL + CENTRE].abs())
-            .fold(0.0, f64::max);
-        let m_ref = &self.m;
+        self.built_weights = self.field_weights(ctx);
+        // a node of the bulk carries (spacing/dp)³ particles' weight, dp = h/2
+        let min_weight = f64::from(COARSE_MIN_FILL * (2.0 * spacing / h).powi(3));
+        let (m_ref, w_ref) = (&self.m, &self.built_weights);
         self.active = (0..nn as u32)
-            .filter(|&r| m_ref[r as usize * STENCIL + CENTRE].abs() > 1e-9 * dmax)
+            .filter(|&r| {
+                w_ref[r as usize] >= min_weight && m_ref[r as usize * STENCIL + CENTRE] != 0.0
+            })
             .collect();
         self.built = true;
+        self.drift = 0.0;
     }
 
     /// y = M x over the active nodes (x, y indexed by node).
@@ -412,8 +417,9 @@ impl Coarse {
     }
 
     /// Solves M x = b to the relative residual [`COARSE_TOL`] (Jacobi-preconditioned BiCGSTAB:
-    /// the walls' extrapolation makes M non-symmetric).
-    fn solve(&mut self, b: &[f64], x: &mut [f64]) {
+    /// the walls' extrapolation makes M non-symmetric). Leaves the iterate of the smallest
+    /// residual in `x` and returns that residual over |b| (0 for b = 0).
+    fn solve(&mut self, b: &[f64], x: &mut [f64]) -> f64 {
         let nn = self.n_nodes();
         let act = &self.active;
         let dinv: Vec<f64> = (0..nn)
@@ -431,8 +437,9 @@ impl Coarse {
         self.last_iters = 0;
         let bnorm = dot(b, b).sqrt();
         if bnorm == 0.0 {
-            return;
+            return 0.0;
         }
+        let mut best = (1.0f64, x.to_vec());
         let mut r = b.to_vec();
         let r0 = r.clone();
         let (mut rho, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
@@ -469,10 +476,17 @@ impl Coarse {
                 x[q] += alpha * ph[q] + omega * sh[q];
                 r[q] = s[q] - omega * t[q];
             }
-            if dot(&r, &r).sqrt() <= COARSE_TOL * bnorm || omega == 0.0 {
+            let rel = dot(&r, &r).sqrt() / bnorm;
+            if rel < best.0 {
+                best.0 = rel;
+                best.1.copy_from_slice(x);
+            }
+            if !rel.is_finite() || rel <= COARSE_TOL || omega == 0.0 {
                 break;
             }
         }
+        x.copy_from_slice(&best.1);
+        best.0
     }
 
     /// The restricted right-hand side −Pᵀ r / dtᵏ of the last [`Coarse::residual`].
