@@ -181,6 +181,10 @@ enum Cmd {
         /// supply); lower it to tighten the check.
         #[arg(long, default_value_t = stress::ENERGY_SLACK)]
         energy_slack: f64,
+        /// DFSPH's linear solver in every case (`dfsph_linear_solver`; scenes that switch to DFSPH
+        /// use it too).
+        #[arg(long, default_value = "jacobi")]
+        linear_solver: String,
         /// Print a JSON summary.
         #[arg(long)]
         json: bool,
@@ -277,9 +281,11 @@ fn main() -> Result<()> {
             seed,
             backend,
             energy_slack,
+            linear_solver,
             json,
         } => {
-            return stress(cases, seed, backend, stress::Limits { energy_slack }, json);
+            let limits = stress::Limits { energy_slack };
+            return stress(cases, seed, backend, limits, &linear_solver, json);
         }
         Cmd::Render {
             scene,
@@ -624,16 +630,25 @@ fn stress(
     seed: u64,
     backend: Backend,
     limits: stress::Limits,
+    linear_solver: &str,
     json: bool,
 ) -> Result<()> {
     let choice = backend.choice();
+    let solver = sph_fluid::ParamValue::String(linear_solver.to_string());
+    sph_fluid::FluidParams::default()
+        .set("dfsph_linear_solver", &solver)
+        .map_err(|e| anyhow::anyhow!("--linear-solver: {e}"))?;
     let name = match backend {
         Backend::Auto => "auto",
         Backend::Cpu => "cpu",
         Backend::Gpu => "gpu",
     };
     // a backend that cannot be built is a failure of the run, not a silent CPU fallback
-    let make = move |scene: Scene| -> Simulation {
+    let make = move |mut scene: Scene| -> Simulation {
+        scene
+            .params
+            .set("dfsph_linear_solver", &solver)
+            .expect("checked above");
         Simulation::try_with_backend(scene, |s, p| sph_fluid::choice::make_backend(choice, s, p))
             .unwrap_or_else(|e| panic!("backend {name}: {e}"))
     };
@@ -648,6 +663,9 @@ fn stress(
     }
     if limits != stress::Limits::default() {
         extra += &format!(" --energy-slack {}", limits.energy_slack);
+    }
+    if linear_solver != "jacobi" {
+        extra += &format!(" --linear-solver {linear_solver}");
     }
     let mut results = Vec::new();
     for k in 0..cases {

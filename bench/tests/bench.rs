@@ -86,23 +86,27 @@ fn pareto_quick_has_every_method_row() {
     );
 }
 
+/// A few cases pass with each DFSPH linear solver.
 #[test]
 fn stress_few_cases_pass() {
-    let o = bench()
-        .args(["stress", "--cases", "6", "--seed", "1", "--json"])
-        .output()
-        .expect("runs");
-    assert!(
-        o.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json summary");
-    assert_eq!(v["cases"], 6);
-    assert_eq!(v["failures"], 0);
-    assert!(v["steps"].as_u64().unwrap_or(0) > 100);
-    assert!(v["worst"]["energy_ratio"].as_f64().is_some());
+    for solver in ["jacobi", "twolevel"] {
+        let o = bench()
+            .args(["stress", "--cases", "6", "--seed", "1", "--json"])
+            .args(["--linear-solver", solver])
+            .output()
+            .expect("runs");
+        assert!(
+            o.status.success(),
+            "{solver}: {}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json summary");
+        assert_eq!(v["cases"], 6);
+        assert_eq!(v["failures"], 0, "{solver}");
+        assert!(v["steps"].as_u64().unwrap_or(0) > 100);
+        assert!(v["worst"]["energy_ratio"].as_f64().is_some());
+    }
 }
 
 #[test]
@@ -118,6 +122,8 @@ fn stress_failure_prints_seed_and_exits_nonzero() {
             "3",
             "--energy-slack",
             "0.001",
+            "--linear-solver",
+            "twolevel",
         ])
         .output()
         .expect("runs");
@@ -126,7 +132,9 @@ fn stress_failure_prints_seed_and_exits_nonzero() {
     assert!(e.contains("FAIL seed 3"), "{e}");
     assert!(e.contains("kinetic energy"), "{e}");
     assert!(
-        e.contains("reproduce: sph_bench stress --cases 1 --seed 3 --energy-slack 0.001"),
+        e.contains(
+            "reproduce: sph_bench stress --cases 1 --seed 3 --energy-slack 0.001 --linear-solver twolevel"
+        ),
         "{e}"
     );
     let case = e
