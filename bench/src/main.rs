@@ -584,9 +584,8 @@ fn pareto(
         plan.jobs.retain(|j| cs.iter().any(|c| c == j.case.name()));
     }
     if backend != Backend::Cpu {
-        // salva3d is a CPU library: its rows come from a CPU run
-        plan.jobs
-            .retain(|j| !matches!(j.method, pareto::MethodSpec::Salva(_)));
+        // salva3d and the two-level solve run on the CPU only: their rows come from a CPU run
+        plan.jobs.retain(|j| !j.method.cpu_only());
     }
     let choice = backend.choice();
     let bar = indicatif::ProgressBar::new(plan.jobs.len() as u64);

@@ -24,6 +24,9 @@ use std::fmt::Write as _;
 pub enum MethodSpec {
     /// Our DFSPH at a density tolerance (%).
     Dfsph(f64),
+    /// Our DFSPH with the two-level solve (`dfsph_linear_solver = twolevel`, CPU only) at a
+    /// density tolerance (%).
+    TwoLevel(f64),
     /// Our WCSPH with c0 = factor × v_max.
     Wcsph(f64),
     /// The seed method with a neighbour cap (0 = none).
@@ -37,6 +40,7 @@ impl MethodSpec {
     pub fn method(&self) -> &'static str {
         match self {
             MethodSpec::Dfsph(_) => "dfsph",
+            MethodSpec::TwoLevel(_) => "dfsph-twolevel",
             MethodSpec::Wcsph(_) => "wcsph",
             MethodSpec::Seed(_) => "seed",
             MethodSpec::Salva(_) => "salva3d",
@@ -45,19 +49,26 @@ impl MethodSpec {
     /// The settings column.
     pub fn settings(&self) -> String {
         match self {
-            MethodSpec::Dfsph(t) | MethodSpec::Salva(t) => format!("tol={t}%"),
+            MethodSpec::Dfsph(t) | MethodSpec::TwoLevel(t) | MethodSpec::Salva(t) => {
+                format!("tol={t}%")
+            }
             MethodSpec::Wcsph(f) => format!("c0={f}*v_max"),
             MethodSpec::Seed(0) => "no cap".into(),
             MethodSpec::Seed(n) => format!("cap={n}"),
         }
+    }
+    /// Whether the method runs on the CPU only: salva3d (a CPU library) and the two-level solve
+    /// (its `coarse` stage has no WGSL form yet).
+    pub fn cpu_only(&self) -> bool {
+        matches!(self, MethodSpec::Salva(_) | MethodSpec::TwoLevel(_))
     }
     /// Series label.
     pub fn label(&self) -> String {
         format!("{} {}", self.method(), self.settings())
     }
     /// Whether a `--methods` entry selects this method: `dfsph` (every setting) or
-    /// `dfsph@1` (tolerance 1 %), `wcsph@10` (c0 = 10 v_max), `seed@0` (no cap), `seed@32`,
-    /// `salva3d@0.1`.
+    /// `dfsph@1` (tolerance 1 %), `dfsph-twolevel@0.05`, `wcsph@10` (c0 = 10 v_max), `seed@0`
+    /// (no cap), `seed@32`, `salva3d@0.1`.
     pub fn matches(&self, entry: &str) -> bool {
         let (name, setting) = match entry.split_once('@') {
             Some((n, v)) => (n, Some(v)),
@@ -71,7 +82,10 @@ impl MethodSpec {
             return false;
         };
         match self {
-            MethodSpec::Dfsph(t) | MethodSpec::Salva(t) | MethodSpec::Wcsph(t) => *t == x,
+            MethodSpec::Dfsph(t)
+            | MethodSpec::TwoLevel(t)
+            | MethodSpec::Salva(t)
+            | MethodSpec::Wcsph(t) => *t == x,
             MethodSpec::Seed(n) => *n as f64 == x,
         }
     }
@@ -83,6 +97,7 @@ pub fn methods() -> Vec<MethodSpec> {
         MethodSpec::Dfsph(1.0),
         MethodSpec::Dfsph(0.1),
         MethodSpec::Dfsph(0.01),
+        MethodSpec::TwoLevel(0.05),
         MethodSpec::Wcsph(10.0),
         MethodSpec::Wcsph(20.0),
         MethodSpec::Wcsph(40.0),
@@ -275,6 +290,11 @@ fn our_config(job: &Job) -> CaseConfig {
     let mut cfg = CaseConfig::new(Method::Dfsph, job.resolution);
     match job.method {
         MethodSpec::Dfsph(t) | MethodSpec::Salva(t) => cfg.density_tol_pct = Some(t),
+        MethodSpec::TwoLevel(t) => {
+            cfg.density_tol_pct = Some(t);
+            let twolevel = ParamValue::String("twolevel".into());
+            cfg.extra.push(("dfsph_linear_solver".into(), twolevel));
+        }
         MethodSpec::Wcsph(_) => cfg.solver = Method::Wcsph,
         MethodSpec::Seed(n) => {
             cfg.solver = Method::Seed;

@@ -32,6 +32,7 @@ fn pareto_quick_has_every_method_row() {
         ("dfsph", "tol=1%"),
         ("dfsph", "tol=0.1%"),
         ("dfsph", "tol=0.01%"),
+        ("dfsph-twolevel", "tol=0.05%"),
         ("wcsph", "c0=10*v_max"),
         ("wcsph", "c0=20*v_max"),
         ("wcsph", "c0=40*v_max"),
