@@ -409,16 +409,12 @@ impl Features {
     /// both backends). The coarse correction has no WGSL form: a GPU simulation rejects the
     /// `twolevel` solver with this list in its reason.
     pub fn cpu_only(&self) -> Vec<&'static str> {
-        let mut out: Vec<&'static str> = self
-            .recipe()
-            .all_passes()
+        let recipe = self.recipe();
+        Stage::CPU_ONLY
             .iter()
-            .flat_map(|p| p.stages().iter().copied())
-            .filter(|s| Stage::CPU_ONLY.contains(s))
-            .map(Stage::name)
-            .collect();
-        out.dedup();
-        out
+            .filter(|s| recipe.contains(|p| p.stages().contains(s)))
+            .map(|s| s.name())
+            .collect()
     }
 }
 

@@ -58,16 +58,13 @@ fn the_gpu_rejects_a_recipe_with_a_cpu_only_stage() {
         .expect("gpu jacobi");
     assert_eq!(sim.backend_name(), "gpu");
     let err = sim
-        .set_params(&[twolevel][..])
+        .set_params(&[twolevel.clone()][..])
         .expect_err("rejected on the GPU");
     assert!(err.to_string().contains("coarse"), "{err}");
     assert_eq!(sim.params().dfsph_linear_solver, "jacobi");
     sim.step().expect("steps on with jacobi");
     let cfg = CaseConfig {
-        extra: vec![(
-            "dfsph_linear_solver".to_string(),
-            ParamValue::String("twolevel".into()),
-        )],
+        extra: vec![twolevel],
         ..CaseConfig::new(Method::Dfsph, 8)
     };
     let mut cpu = cfg

@@ -13,7 +13,7 @@ use super::{BenchError, plot_err};
 use plotters::prelude::*;
 use serde::Serialize;
 use sph_fluid::choice::BackendChoice;
-use sph_fluid::params::{Method, ParamValue};
+use sph_fluid::params::{LinearSolver, Method, ParamValue};
 use sph_fluid::scene::Scene;
 use sph_fluid::solver::Simulation;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
@@ -292,7 +292,7 @@ fn our_config(job: &Job) -> CaseConfig {
         MethodSpec::Dfsph(t) | MethodSpec::Salva(t) => cfg.density_tol_pct = Some(t),
         MethodSpec::TwoLevel(t) => {
             cfg.density_tol_pct = Some(t);
-            let twolevel = ParamValue::String("twolevel".into());
+            let twolevel = ParamValue::String(LinearSolver::TwoLevel.to_string());
             cfg.extra.push(("dfsph_linear_solver".into(), twolevel));
         }
         MethodSpec::Wcsph(_) => cfg.solver = Method::Wcsph,

@@ -71,16 +71,15 @@ pub struct Coarse {
     res: Vec<f32>,
     /// The operator, `STENCIL` entries per node.
     m: Vec<f64>,
-    /// Nodes with a nonzero diagonal (the rest have no particle of the field near them).
+    /// The nodes of the coarse field: a nonzero diagonal and at least [`COARSE_MIN_FILL`] of a
+    /// bulk node's weight (the rest are held at 0).
     active: Vec<u32>,
     /// Whether `m` holds an operator.
     built: bool,
     /// Σ φ_J over the particles of the field, per node, when `m` was built.
     built_weights: Vec<f64>,
-    /// An upper bound on how far any particle moved since (Σ dt · max |v|).
+    /// An upper bound on how far any particle moved since `m` was built (Σ dt · max |v|).
     drift: f32,
-    /// Coarse iterations of the last correction.
-    pub last_iters: u32,
 }
 
 /// The trilinear base node and the 8 weights of a position.
@@ -114,7 +113,7 @@ fn unflatten(a: usize, w: i32) -> IVec3 {
 
 impl Coarse {
     fn node(&self, c: IVec3) -> usize {
-        (c.x + self.dims.x * (c.y + self.dims.y * c.z)) as usize
+        node_index(c, self.dims)
     }
 
     fn n_nodes(&self) -> usize {
@@ -179,7 +178,7 @@ impl Coarse {
                 let mut y = 0.0f64;
                 for (c, wc) in w.iter().enumerate() {
                     let q = base + corner(c);
-                    y += f64::from(*wc) * x[(q.x + dims.x * (q.y + dims.y * q.z)) as usize];
+                    y += f64::from(*wc) * x[node_index(q, dims)];
                 }
                 let rho = f.density[i];
                 let old = *kap;
@@ -353,7 +352,7 @@ impl Coarse {
                         if na.min_element() < 0 || na.cmpge(dims).any() {
                             continue;
                         }
-                        let row = (na.x + dims.x * (na.y + dims.y * na.z)) as usize - first;
+                        let row = node_index(na, dims) - first;
                         let out = &mut mat[row * STENCIL..(row + 1) * STENCIL];
                         for (b, gb) in gr.iter().enumerate() {
                             if *gb != Vec3::ZERO {
@@ -405,7 +404,7 @@ impl Coarse {
                     }
                     let q = c + unflatten(st, W) - IVec3::splat(R);
                     if q.min_element() >= 0 && q.cmplt(dims).all() {
-                        s += v * x[(q.x + dims.x * (q.y + dims.y * q.z)) as usize];
+                        s += v * x[node_index(q, dims)];
                     }
                 }
                 s
@@ -434,7 +433,6 @@ impl Coarse {
                 .sum::<f64>()
         };
         x.fill(0.0);
-        self.last_iters = 0;
         let bnorm = dot(b, b).sqrt();
         if bnorm == 0.0 {
             return 0.0;
@@ -444,8 +442,7 @@ impl Coarse {
         let r0 = r.clone();
         let (mut rho, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
         let [mut v, mut p, mut ph, mut s, mut sh, mut t] = std::array::from_fn(|_| vec![0.0; nn]);
-        for it in 1..=COARSE_MAX_ITERS {
-            self.last_iters = it;
+        for _ in 0..COARSE_MAX_ITERS {
             let rho1 = dot(&r0, &r);
             if rho1 == 0.0 {
                 break;
@@ -508,6 +505,12 @@ impl Coarse {
         }
         b
     }
+}
+
+/// The index of lattice node `c` (x fastest, like the cell grid).
+#[inline]
+fn node_index(c: IVec3, dims: IVec3) -> usize {
+    (c.x + dims.x * (c.y + dims.y * c.z)) as usize
 }
 
 /// The lattice coordinates of node `r`.

@@ -222,9 +222,10 @@ impl GpuSolver {
             Pass::WarmStart(_) => {}
             // `Backend::supports` keeps a recipe with it off the GPU
             Pass::Coarse(_) => {
-                return Err(GpuError::Unsupported(crate::backend::Unsupported(
-                    "the GPU backend has no WGSL form of stage coarse".into(),
-                )));
+                return Err(GpuError::Unsupported(crate::backend::Unsupported(format!(
+                    "the GPU backend has no WGSL form of stage {}",
+                    Stage::Coarse
+                ))));
             }
             Pass::ResetWalls => enc.clear_buffer(self.bufs.get("bapplied")?, 0, None),
             Pass::WallPressure(total) => {
