@@ -76,6 +76,15 @@ struct GpuParams {
     dens_warm: f32,      // density warm-start weight (cpu::DENSITY_WARM_START)
     cheb_t: f32,         // Chebyshev parameter t (physics::chebyshev_t)
     cheb_delay: u32,     // Jacobi iterations before the acceleration (physics::CHEBYSHEV_DELAY)
+    c_nx: u32,           // coarse lattice nodes along x (cpu::coarse::Lattice)
+    c_ny: u32,           // ... along y
+    c_nz: u32,           // ... along z
+    c_max_iters: u32,    // coarse solve iteration cap (physics::COARSE_MAX_ITERS)
+    c_spacing: f32,      // coarse node spacing (m)
+    c_unit_m: f32,       // one unit of the coarse operator's fixed-point entries (layout::coarse_unit)
+    c_min_weight: f32,   // smallest node weight of the coarse field (Lattice::min_weight)
+    c_tol: f32,          // coarse solve tolerance (physics::COARSE_TOL)
+    c_accept: f32,       // coarse residual above which the correction is dropped (physics::COARSE_ACCEPT)
 }
 
 // One level of the multi-level scan. Rust twin: gpu::layout::ScanParams.

@@ -4,7 +4,9 @@
 //! same values through `gpu::layout::GpuParams` (so both sides use the same bits). The kernels
 //! and their constants are in [`crate::kernel`].
 
+use crate::grid::Grid;
 use crate::uniforms::SimUniforms;
+use glam::{IVec3, Vec3};
 
 /// Tait exponent γ.
 pub const TAIT_GAMMA: f32 = 7.0;
@@ -165,3 +167,39 @@ pub fn dt_iteration_factor(k: u32, max: u32) -> f64 {
 /// The smallest iteration-rule factor: the rule never cuts dt below this share of the CFL step
 /// (the rollback's halving and `dt_min` still apply below it).
 pub const DT_ITERATION_FACTOR_MIN: f64 = 1.0 / 64.0;
+
+/// The coarse lattice of the two-level DFSPH solve (`coarse` stage) on a grid: nodes [`COARSE_SPACING_H`] supports apart from the grid's
+/// origin, covering it with a node to spare on each side. Both backends build theirs from this.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lattice {
+    /// The position of node (0, 0, 0).
+    pub origin: Vec3,
+    /// The node spacing (m).
+    pub spacing: f32,
+    /// Nodes per axis.
+    pub dims: IVec3,
+}
+
+impl Lattice {
+    /// The lattice of grid `g` for support radius `h`.
+    pub fn of(g: &Grid, h: f32) -> Self {
+        let spacing = COARSE_SPACING_H * h;
+        let extent = g.dims.as_vec3() * g.cell;
+        Lattice {
+            origin: g.origin,
+            spacing,
+            dims: (extent / spacing).ceil().as_ivec3() + IVec3::splat(2),
+        }
+    }
+
+    /// Nodes in all.
+    pub fn nodes(&self) -> usize {
+        (self.dims.x * self.dims.y * self.dims.z) as usize
+    }
+
+    /// The smallest node weight Σ_i φ_J(x_i) of the coarse field: [`COARSE_MIN_FILL`] of a
+    /// bulk node's, which carries (spacing/dp)³ particles (dp = h/2).
+    pub fn min_weight(&self, h: f32) -> f32 {
+        COARSE_MIN_FILL * (2.0 * self.spacing / h).powi(3)
+    }
+}

@@ -78,7 +78,7 @@ stages! {
     PressureAccel => "pressure_accel",
     /// Chebyshev acceleration of a DFSPH solve's Jacobi iterates.
     Chebyshev => "chebyshev",
-    /// The two-level solve's coarse-grid correction (CPU only for now).
+    /// The two-level solve's coarse-grid correction.
     Coarse => "coarse",
     /// Laminar and XSPH viscosity.
     Viscosity => "viscosity",
@@ -104,8 +104,8 @@ stages! {
 
 impl Stage {
     /// Stages with a CPU twin and no WGSL form yet: a recipe that holds one runs on the CPU
-    /// backend only ([`Features::cpu_only`]).
-    pub const CPU_ONLY: &[Stage] = &[Stage::Coarse];
+    /// backend only ([`Features::cpu_only`]). None at present: `coarse` started here.
+    pub const CPU_ONLY: &[Stage] = &[];
 }
 
 impl std::fmt::Display for Stage {
@@ -405,9 +405,9 @@ impl Features {
         r.push(Pass::Iterate { solve, body });
     }
 
-    /// The passes of the recipe the GPU backend cannot record yet, by name (empty: it runs on
-    /// both backends). The coarse correction has no WGSL form: a GPU simulation rejects the
-    /// `twolevel` solver with this list in its reason.
+    /// The stages of the recipe the GPU backend cannot record yet ([`Stage::CPU_ONLY`]), by
+    /// name (empty: it runs on both backends). A GPU simulation rejects a recipe with any, with
+    /// this list in its reason.
     pub fn cpu_only(&self) -> Vec<&'static str> {
         let recipe = self.recipe();
         Stage::CPU_ONLY

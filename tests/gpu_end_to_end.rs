@@ -30,11 +30,12 @@ fn gpu_cfg(m: Method, res: usize) -> CaseConfig {
     }
 }
 
-/// A stage without a WGSL form (`Stage::CPU_ONLY`: the two-level solve's `coarse`) keeps its
-/// recipe off the GPU with a reason: a GPU simulation of a scene that asks for it is not made,
-/// and a running one rejects the parameter and keeps stepping with its old value.
+/// The two-level solve (stage `coarse`) on the GPU: switched on in a running simulation (which
+/// then sizes its coarse buffers), it holds the resting column at H/dp = 12 in the few
+/// iterations per step the CPU's needs (relaxed Jacobi alone needs about 10 there in these first
+/// steps), with the same measured compression.
 #[test]
-fn the_gpu_rejects_a_recipe_with_a_cpu_only_stage() {
+fn the_twolevel_solve_runs_on_the_gpu_like_the_cpu() {
     if ctx().is_none() {
         return;
     }
@@ -42,40 +43,47 @@ fn the_gpu_rejects_a_recipe_with_a_cpu_only_stage() {
         "dfsph_linear_solver".to_string(),
         ParamValue::String("twolevel".into()),
     );
-    let mut cfg = gpu_cfg(Method::Dfsph, 8);
-    cfg.extra = vec![twolevel.clone()];
-    let err = match cfg.simulation(hydrostatic::scene(&cfg)) {
-        Ok(_) => panic!("a GPU simulation with the twolevel solver was made"),
-        Err(e) => e.to_string(),
-    };
-    assert!(
-        err.contains("coarse") && err.contains("cpu"),
-        "the reason names the stage and the way out: {err}"
-    );
-    let cfg = gpu_cfg(Method::Dfsph, 8);
-    let mut sim = cfg
-        .simulation(hydrostatic::scene(&cfg))
-        .expect("gpu jacobi");
-    assert_eq!(sim.backend_name(), "gpu");
-    let err = sim
-        .set_params(&[twolevel.clone()][..])
-        .expect_err("rejected on the GPU");
-    assert!(err.to_string().contains("coarse"), "{err}");
-    assert_eq!(sim.params().dfsph_linear_solver, "jacobi");
-    sim.step().expect("steps on with jacobi");
+    let cfg = gpu_cfg(Method::Dfsph, 12);
+    let mut gpu = cfg.simulation(hydrostatic::scene(&cfg)).expect("gpu");
+    assert_eq!(gpu.backend_name(), "gpu");
+    gpu.set_params(&[twolevel.clone()][..])
+        .expect("the GPU takes the twolevel solver");
     let cfg = CaseConfig {
         extra: vec![twolevel],
-        ..CaseConfig::new(Method::Dfsph, 8)
+        ..CaseConfig::new(Method::Dfsph, 12)
     };
-    let mut cpu = cfg
-        .simulation(hydrostatic::scene(&cfg))
-        .expect("cpu twolevel");
-    assert!(cpu.last_recipe().is_none());
-    cpu.step().expect("the CPU runs it");
+    let mut cpu = cfg.simulation(hydrostatic::scene(&cfg)).expect("cpu");
+    let steps = 30;
+    let run = |sim: &mut Simulation| {
+        let (mut iters, mut meas) = (0u64, 0.0f64);
+        for _ in 0..steps {
+            let st = sim.step().expect("step");
+            iters += u64::from(st.density_iterations);
+            meas += st.measured_density_error_pct;
+        }
+        assert!(
+            sim.last_recipe()
+                .expect("stepped")
+                .contains(|p| matches!(p, Pass::Coarse(_)))
+        );
+        (iters as f64 / steps as f64, meas / steps as f64)
+    };
+    let (gi, gm) = run(&mut gpu);
+    let (ci, cm) = run(&mut cpu);
+    eprintln!(
+        "density iterations / step: gpu {gi:.2}, cpu {ci:.2}; measured compression gpu {gm:.4} %, cpu {cm:.4} %"
+    );
     assert!(
-        cpu.last_recipe()
-            .expect("stepped")
-            .contains(|p| matches!(p, Pass::Coarse(_)))
+        gi <= 4.0,
+        "the GPU's two-level solve takes {gi:.2} iterations a step"
+    );
+    assert!(
+        (gi - ci).abs() <= 0.5,
+        "gpu {gi:.2} against cpu {ci:.2} iterations"
+    );
+    assert!(
+        (gm - cm).abs() <= 0.25 * cm.max(0.004),
+        "measured compression gpu {gm:.4} % against cpu {cm:.4} %"
     );
 }
 

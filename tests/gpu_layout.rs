@@ -111,7 +111,16 @@ fn gpu_params_layout_matches_wgsl() {
             inv_rho0,
             dens_warm,
             cheb_t,
-            cheb_delay
+            cheb_delay,
+            c_nx,
+            c_ny,
+            c_nz,
+            c_max_iters,
+            c_spacing,
+            c_unit_m,
+            c_min_weight,
+            c_tol,
+            c_accept
         ]
     );
     check("GpuParams", std::mem::size_of::<GpuParams>(), rust);

@@ -492,6 +492,59 @@ fn wall_pressure_solves_match_cpu() {
     }
 }
 
+/// `coarse`: one coarse-grid correction of each solve (residual, field, operator, BiCGSTAB,
+/// prolongation) against `cpu::coarse`, which assembles and solves in f64: the corrected κ and
+/// the applied change κ/ρ agree to the f32 coarse solve's accuracy, and the correction is not
+/// empty.
+#[test]
+fn coarse_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    let nbr = fx.cpu.nbr.clone();
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
+    let warm0: Vec<[f32; 2]> = (0..n).map(|i| [p.kappa[i], p.kappa_v[i]]).collect();
+    for solve in [Solve::Density, Solve::Divergence] {
+        let tag = format!("coarse_{solve:?}").to_lowercase();
+        fx.gpu.write("warm", &warm0).expect("GPU buffer I/O");
+        fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+        let k = usize::from(solve == Solve::Divergence);
+        let mut kappa: Vec<f32> = warm0.iter().map(|w| w[k]).collect();
+        let mut pr = vec![0.0; n];
+        let fields = cpu::coarse::Fields {
+            vel: &p.vel,
+            density: &rho,
+            nbr: &nbr,
+        };
+        cpu::coarse::Coarse::default().correct(&ctx, solve, fields, &mut kappa, &mut pr);
+        fx.gpu
+            .run_pass(Pass::Coarse(solve), &fx.u, &SOLVE)
+            .expect("GPU coarse pass");
+        let moved = pr.iter().filter(|x| **x != 0.0).count();
+        assert!(
+            moved > n / 4,
+            "{tag}: the CPU correction moved {moved} of {n} particles"
+        );
+        let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
+        let got: Vec<f32> = w.iter().map(|w| w[k]).collect();
+        assert_close(&format!("{tag}_kappa"), &got, &kappa, COARSE_REL_TOL);
+        assert_close(
+            &format!("{tag}_pr"),
+            &col(&fx.read_s(), 2),
+            &pr,
+            COARSE_REL_TOL,
+        );
+    }
+}
+
+/// The tolerance of [`coarse_matches_cpu`]: the GPU's coarse solve runs in f32 to the same
+/// relative residual as the CPU's f64 one, on an operator summed in another order.
+const COARSE_REL_TOL: f64 = 1e-3;
+
 /// `chebyshev`: arming a solve, then combining an iteration (particles and walls) at an
 /// accelerated iteration, against `cpu::chebyshev`, for both solves.
 #[test]
@@ -859,8 +912,7 @@ fn parity_case(pass: &Pass) -> &'static str {
             "gpu_stages::wall_pressure_and_pressure_accel_match_cpu"
         }
         Pass::ChebyshevStart(_) | Pass::Chebyshev(_) => "gpu_stages::chebyshev_matches_cpu",
-        // CPU only (`Stage::CPU_ONLY`): the test is that the GPU refuses it with a reason
-        Pass::Coarse(_) => "gpu_end_to_end::the_gpu_rejects_a_recipe_with_a_cpu_only_stage",
+        Pass::Coarse(_) => "gpu_stages::coarse_matches_cpu",
         Pass::Predict(Solve::Divergence) => "gpu_stages::divergence_matches_cpu",
         Pass::Predict(Solve::Density) | Pass::Tait => "gpu_stages::pressure_matches_cpu",
         // the density warm start is fused into the kick

@@ -16,6 +16,7 @@ use serde_json::json;
 use sph_bench::render::{self, ColorBy, RenderOptions};
 use sph_bench::{pareto, stress};
 use sph_fluid::choice::BackendChoice;
+use sph_fluid::params::LinearSolver;
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use sph_fluid::{Method, Scene, Simulation};
 use std::time::Instant;
@@ -117,6 +118,9 @@ enum Cmd {
         /// DFSPH density tolerance (%).
         #[arg(long)]
         density_tol: Option<f64>,
+        /// DFSPH linear solver (jacobi, chebyshev, twolevel), or the default.
+        #[arg(long)]
+        linear_solver: Option<String>,
         /// Also time salva3d's DFSPH on the same scene and time step (this many steps per size;
         /// needs `--features salva` and `--solver dfsph`).
         #[arg(long, default_value_t = 0)]
@@ -478,12 +482,22 @@ fn main() -> Result<()> {
             solver,
             steps,
             density_tol,
+            linear_solver,
             salva,
             skip,
             rounds,
             from,
             json,
         } => {
+            let linear_solver = match linear_solver.as_deref() {
+                None => None,
+                Some(l) => Some(LinearSolver::parse(l).ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "unknown linear solver `{l}`: one of {}",
+                        LinearSolver::NAMES.join(", ")
+                    )
+                })?),
+            };
             let Some(method) = Method::parse(&solver) else {
                 bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
             };
@@ -507,7 +521,10 @@ fn main() -> Result<()> {
             let options = sph_bench::scale::Options {
                 method,
                 steps,
-                density_tol,
+                tuning: sph_bench::scale::Tuning {
+                    density_tol,
+                    linear_solver,
+                },
                 salva_steps: salva,
                 from: from.unwrap_or(if method == Method::Dfsph && salva == 0 {
                     DEVELOPED_FROM

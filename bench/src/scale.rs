@@ -15,7 +15,7 @@ use sph_fluid::backend::{Backend, SolveSettings, Statics, StepInput};
 use sph_fluid::choice::{BackendChoice, make_backend};
 use sph_fluid::cpu::CpuSolver;
 use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuError, GpuSolver};
-use sph_fluid::params::Method;
+use sph_fluid::params::{LinearSolver, Method};
 use sph_fluid::particles::Particles;
 use sph_fluid::recipe::Features;
 use sph_fluid::scene::{Domain, FluidBlock, Scene, SceneFile};
@@ -35,6 +35,8 @@ pub struct ScaleRow {
     pub device: String,
     /// Solver.
     pub solver: String,
+    /// DFSPH linear solver (`dfsph_linear_solver`).
+    pub linear_solver: String,
     /// Particles requested.
     pub requested: usize,
     /// Fluid particles.
@@ -85,21 +87,33 @@ pub struct ScaleRow {
     pub salva_steps: Option<usize>,
 }
 
+/// The DFSPH settings a run may change from their defaults.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Tuning {
+    /// DFSPH density tolerance (%).
+    pub density_tol: Option<f64>,
+    /// DFSPH linear solver.
+    pub linear_solver: Option<LinearSolver>,
+}
+
 /// The benchmark scene: a column (k × k × 2k lattice) at the back of a 3k-long tank.
-pub fn scene(n: usize, method: Method, density_tol: Option<f64>) -> Scene {
-    Scene::from_file(scene_file(n, method, density_tol))
+pub fn scene(n: usize, method: Method, tuning: Tuning) -> Scene {
+    Scene::from_file(scene_file(n, method, tuning))
         .expect("the scale scene is valid by construction")
 }
 
 /// The file of [`scene`].
-pub fn scene_file(n: usize, method: Method, density_tol: Option<f64>) -> SceneFile {
+pub fn scene_file(n: usize, method: Method, tuning: Tuning) -> SceneFile {
     let k = ((n as f64 / 2.0).cbrt()).round().max(2.0);
     let l = k * DP;
     let mut params = serde_yaml_ng::Mapping::new();
     params.insert("particle_spacing".into(), DP.into());
     params.insert("solver".into(), method.name().into());
-    if let Some(t) = density_tol {
+    if let Some(t) = tuning.density_tol {
         params.insert("dfsph_max_density_error".into(), t.into());
+    }
+    if let Some(l) = tuning.linear_solver {
+        params.insert("dfsph_linear_solver".into(), l.to_string().into());
     }
     SceneFile {
         name: format!("scale-{n}"),
@@ -227,8 +241,8 @@ pub struct Options {
     pub method: Method,
     /// Timed steps per size (after 5 warm-up steps).
     pub steps: usize,
-    /// DFSPH density tolerance (%), or the default.
-    pub density_tol: Option<f64>,
+    /// DFSPH settings other than the defaults.
+    pub tuning: Tuning,
     /// salva3d steps to time on the same scene (0: none).
     pub salva_steps: usize,
     /// Simulated time the timed steps start from (s; see the module doc).
@@ -240,14 +254,14 @@ pub fn run_size(choice: BackendChoice, requested: usize, o: &Options) -> Result<
     let Options {
         method,
         steps,
-        density_tol,
+        tuning,
         salva_steps,
         from,
     } = *o;
     if salva_steps > 0 && from > 0.0 {
         return Err("--salva times both solvers from rest: add --from 0".into());
     }
-    let (mut sim, statics, initial) = setup(scene(requested, method, density_tol));
+    let (mut sim, statics, initial) = setup(scene(requested, method, tuning));
     let n = initial.n;
     let nb = statics.boundary.len();
     let f = sim.features();
@@ -333,6 +347,7 @@ pub fn run_size(choice: BackendChoice, requested: usize, o: &Options) -> Result<
         },
         device,
         solver: method.name().into(),
+        linear_solver: sim.params().dfsph_linear_solver.clone(),
         requested,
         particles: n,
         boundary: nb,

@@ -101,7 +101,7 @@ fn sink(l: f64) -> SinkDef {
 
 /// The scene of one variant (`n` particles requested).
 pub fn variant_scene(variant: &str, n: usize, method: Method) -> Scene {
-    let mut f = scene_file(n, method, None);
+    let mut f = scene_file(n, method, Default::default());
     let l = f.domain.max[1];
     let on = |name: &str| variant.starts_with("all") || variant == name;
     let set = |f: &mut sph_fluid::scene::SceneFile, k: &str, v: f64| {

@@ -31,7 +31,7 @@
     dfsph_max_density_error: 0.05
     # DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent [%]; [0.001, 10]; runtime
     dfsph_max_divergence_error: 0.01
-    # DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; CPU backend only; docs/solver); one of jacobi, chebyshev, twolevel; runtime
+    # DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver); one of jacobi, chebyshev, twolevel; runtime
     dfsph_linear_solver: "jacobi"
     # Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi; above 0.95 the resting tank at H/dp = 24 diverged); [0, 0.95]; runtime
     dfsph_chebyshev_rho: 0.9

@@ -1,6 +1,7 @@
 //! Stage `coarse`: the coarse-grid correction of the two-level DFSPH solve
-//! (`dfsph_linear_solver = twolevel`). CPU only for now: it has no WGSL form, and a GPU
-//! simulation rejects the solver (`Features::cpu_only`).
+//! (`dfsph_linear_solver = twolevel`), and the CPU twin of `shaders/coarse.wgsl`, which builds
+//! the same operator afresh for every correction (this one keeps it while the particles barely
+//! move) in 64-bit fixed point, and solves it in f32 in one workgroup.
 //!
 //! Relaxed Jacobi removes the error of a pressure field at the scale of a few particles quickly,
 //! and its smooth part (a column's pressure level) at a rate that falls with the square of the
@@ -8,7 +9,7 @@
 //! wrong (docs/solver). This stage solves for the smooth part directly, once at the start of each
 //! solve, before the Jacobi iterations clean up the rest.
 //!
-//! - **The coarse field.** Trilinear hat functions φ_J on nodes [`COARSE_SPACING_H`] supports
+//! - **The coarse field.** Trilinear hat functions φ_J on nodes [`COARSE_SPACING_H`](crate::physics::COARSE_SPACING_H) supports
 //!   apart: y = Δκ/ρ ≈ Σ_J δ_J φ_J(x), on the *interior* particles of the solve's active set (at
 //!   least [`MIN_DIVERGENCE_NEIGHBORS`] fluid and wall neighbours, and κ > 0 or a positive
 //!   residual). Elsewhere, the free surface and particles the fluid pulls apart, it is 0.
@@ -18,7 +19,7 @@
 //!   `divergence` / `pressure`. Measured against the change the fine stages produce, Mδ agreed to
 //!   0.02–0.5 % in density solves. M is a sum over particles of the outer products of each
 //!   particle's rows of Pᵀ D and G P, which touch its 4 × 4 × 4 nodes, so a node couples to the
-//!   7 × 7 × 7 around it. Nodes the field barely touches (less than [`COARSE_MIN_FILL`] of a
+//!   7 × 7 × 7 around it. Nodes the field barely touches (less than [`COARSE_MIN_FILL`](crate::physics::COARSE_MIN_FILL) of a
 //!   bulk node's weight Σ_i φ_J(x_i)) are held at 0. M is kept from step to step while the
 //!   particles have moved less than [`COARSE_REBUILD_DRIFT`] of the node spacing and the field's
 //!   node weights have changed by less than [`COARSE_REBUILD_SET`] (L1).
@@ -30,9 +31,10 @@
 //!   A solve that ends above [`COARSE_ACCEPT`] is retried once on a fresh M, then dropped.
 
 use super::common::Ctx;
+use crate::physics::Lattice;
 use crate::physics::{
-    COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_MIN_FILL, COARSE_REBUILD_DRIFT, COARSE_REBUILD_SET,
-    COARSE_SPACING_H, COARSE_TOL, MIN_DIVERGENCE_NEIGHBORS,
+    COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_REBUILD_DRIFT, COARSE_REBUILD_SET, COARSE_TOL,
+    MIN_DIVERGENCE_NEIGHBORS,
 };
 use crate::recipe::Solve;
 use glam::{IVec3, Vec3, Vec4};
@@ -71,7 +73,7 @@ pub struct Coarse {
     res: Vec<f32>,
     /// The operator, `STENCIL` entries per node.
     m: Vec<f64>,
-    /// The nodes of the coarse field: a nonzero diagonal and at least [`COARSE_MIN_FILL`] of a
+    /// The nodes of the coarse field: a nonzero diagonal and at least [`COARSE_MIN_FILL`](crate::physics::COARSE_MIN_FILL) of a
     /// bulk node's weight (the rest are held at 0).
     active: Vec<u32>,
     /// Whether `m` holds an operator.
@@ -142,20 +144,20 @@ impl Coarse {
             .map(|v| v.truncate().length())
             .reduce(|| 0.0, f32::max);
         self.drift += ctx.u.dt * v_max;
-        let spacing = COARSE_SPACING_H * ctx.h;
+        let spacing = Lattice::of(&ctx.g, ctx.h).spacing;
         let fresh = !self.built || self.spacing != spacing || self.origin != ctx.g.origin;
         let rebuilt = fresh
             || self.field_change(ctx) > f64::from(COARSE_REBUILD_SET)
             || self.drift > COARSE_REBUILD_DRIFT * spacing;
         if rebuilt {
-            self.build(ctx, f.density, spacing);
+            self.build(ctx, f.density);
         }
         let b = self.restrict(ctx, solve);
         let mut x = vec![0.0f64; self.n_nodes()];
         let mut rel = self.solve(&b, &mut x);
         if rel > COARSE_ACCEPT && !rebuilt {
             // a kept operator that no longer fits: build it for this state and solve again
-            self.build(ctx, f.density, spacing);
+            self.build(ctx, f.density);
             rel = self.solve(&b, &mut x);
         }
         if rel > COARSE_ACCEPT {
@@ -240,14 +242,12 @@ impl Coarse {
 
     /// Assembles M for the particles of `ctx` and the coarse field of the last
     /// [`Coarse::residual`].
-    fn build(&mut self, ctx: &Ctx<'_>, density: &[f32], spacing: f32) {
+    fn build(&mut self, ctx: &Ctx<'_>, density: &[f32]) {
         let (n, m, k, h) = (ctx.n, ctx.m, ctx.k, ctx.h);
         let g = ctx.g;
-        self.spacing = spacing;
-        self.origin = g.origin;
-        let extent = g.dims.as_vec3() * g.cell;
-        self.dims = (extent / spacing).ceil().as_ivec3() + IVec3::splat(2);
-        let (origin, dims) = (self.origin, self.dims);
+        let lat = Lattice::of(&g, h);
+        (self.origin, self.spacing, self.dims) = (lat.origin, lat.spacing, lat.dims);
+        let (origin, spacing, dims) = (self.origin, self.spacing, self.dims);
         let nn = self.n_nodes();
         let inside = &self.inside;
         let inv_rho0_2 = 1.0 / (ctx.u.rho0 * ctx.u.rho0);
@@ -375,8 +375,7 @@ impl Coarse {
                 .for_each(|(o, v)| *o += v);
         }
         self.built_weights = self.field_weights(ctx);
-        // a node of the bulk carries (spacing/dp)³ particles' weight, dp = h/2
-        let min_weight = f64::from(COARSE_MIN_FILL * (2.0 * spacing / h).powi(3));
+        let min_weight = f64::from(lat.min_weight(h));
         let (m_ref, w_ref) = (&self.m, &self.built_weights);
         self.active = (0..nn as u32)
             .filter(|&r| {

@@ -9,6 +9,9 @@ use std::num::NonZeroU64;
 use super::device::GpuContext;
 use super::error::{GpuError, GpuResult};
 
+/// Entries per node of the coarse operator (7 × 7 × 7, `cpu::coarse`).
+const COARSE_STENCIL: u64 = 343;
+
 /// Bind `len` bytes of a buffer from `offset`.
 pub fn range(b: &wgpu::Buffer, offset: u64, len: u64) -> wgpu::BindingResource<'_> {
     wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -31,6 +34,8 @@ pub struct Buffers {
     pairs: HashMap<&'static str, [wgpu::Buffer; 2]>,
     /// Bytes allocated on the device.
     pub bytes: u64,
+    /// Whether [`Buffers::grow_coarse`] has sized the coarse correction's buffers.
+    coarse: bool,
 }
 
 /// Sizes the buffers are allocated for.
@@ -65,6 +70,7 @@ impl Buffers {
             single: HashMap::new(),
             pairs: HashMap::new(),
             bytes: 0,
+            coarse: false,
         };
         let make = |name: &'static str,
                     bytes: u64,
@@ -98,7 +104,7 @@ impl Buffers {
         let nc = u64::from(s.cells) + 1;
         let cand = u64::from(s.candidates.max(1));
         // (name, elements, usage); sinks and candidates are two vec4 each
-        let singles: [(&'static str, u64, wgpu::BufferUsages); 14] = [
+        let singles: [(&'static str, u64, wgpu::BufferUsages); 18] = [
             ("cell_start", nc, STORAGE),
             ("bpos", nb, STORAGE),
             ("bstart", nc, STORAGE),
@@ -113,6 +119,11 @@ impl Buffers {
             ("cand", cand * 2, STORAGE),
             ("cand_ok", cand, STORAGE),
             ("keep", cap + 1, STORAGE),
+            // one element each until the coarse correction first runs ([`Buffers::grow_coarse`])
+            ("cres", 1, STORAGE),
+            ("cnode", 1, STORAGE),
+            ("cmat", 1, STORAGE),
+            ("cvec", 1, STORAGE),
         ];
         for (name, elems, usage) in singles {
             let bytes = elems * elem_bytes(name);
@@ -134,6 +145,40 @@ impl Buffers {
         )?;
         b.single.insert("g", gbuf);
         Ok(b)
+    }
+
+    /// Sizes the buffers of the coarse correction for `cap` particles and `nodes` lattice
+    /// nodes (the bind groups that hold the old ones must be made again).
+    pub fn grow_coarse(&mut self, ctx: &GpuContext, cap: u64, nodes: u64) -> GpuResult<()> {
+        let max_bind = ctx.report.limits.max_storage_buffer_binding_size;
+        // (name, elements): cnode holds the weights and the 64-bit restricted residual, cmat the
+        // 7³-point stencil of each node in 64-bit fixed point, cvec the solve's 11 vectors
+        let sizes = [
+            ("cres", cap),
+            ("cnode", 3 * nodes),
+            ("cmat", 2 * COARSE_STENCIL * nodes),
+            ("cvec", 11 * nodes),
+        ];
+        for (name, elems) in sizes {
+            let bytes = elems.max(1) * elem_bytes(name);
+            if bytes > max_bind {
+                return Err(GpuError::Capacity(format!(
+                    "the coarse correction's 'sph.{name}' needs {bytes} bytes ({nodes} lattice nodes), over the adapter's storage binding limit {max_bind}"
+                )));
+            }
+            let buf = ctx.create_buffer(&format!("sph.{name}"), bytes, STORAGE)?;
+            if let Some(old) = self.single.insert(name, buf) {
+                self.bytes -= old.size();
+            }
+            self.bytes += bytes;
+        }
+        self.coarse = true;
+        Ok(())
+    }
+
+    /// Whether [`Buffers::grow_coarse`] has sized the coarse correction's buffers.
+    pub fn has_coarse(&self) -> bool {
+        self.coarse
     }
 
     /// A single buffer by name.

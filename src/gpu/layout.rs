@@ -6,9 +6,11 @@
 
 use crate::backend::SolveSettings;
 use crate::kernel::{Cohesion, CubicSpline, SeedKernels};
+use crate::physics::Lattice;
 use crate::physics::{
-    CHEBYSHEV_DELAY, DENSITY_WARM_START, DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA,
-    MIN_DIVERGENCE_NEIGHBORS, alpha_eps, c_visc, visc_eta2,
+    CHEBYSHEV_DELAY, COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_TOL, DENSITY_WARM_START,
+    DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, alpha_eps,
+    c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
 use crate::uniforms::SimUniforms;
@@ -70,6 +72,35 @@ pub struct GpuParams {
     pub cheb_t: f32,
     /// Jacobi iterations before the Chebyshev acceleration starts.
     pub cheb_delay: u32,
+    /// Coarse lattice nodes along x (`cpu::coarse::Lattice`).
+    pub c_nx: u32,
+    /// Coarse lattice nodes along y.
+    pub c_ny: u32,
+    /// Coarse lattice nodes along z.
+    pub c_nz: u32,
+    /// Iteration cap of the coarse solve.
+    pub c_max_iters: u32,
+    /// Coarse node spacing (m).
+    pub c_spacing: f32,
+    /// The value of one unit of the coarse operator's fixed-point entries ([`coarse_unit`]).
+    pub c_unit_m: f32,
+    /// The smallest node weight of the coarse field.
+    pub c_min_weight: f32,
+    /// Relative residual the coarse solve stops at.
+    pub c_tol: f32,
+    /// Relative residual above which a coarse solve is dropped.
+    pub c_accept: f32,
+}
+
+/// One unit of the 64-bit fixed-point sums that assemble the coarse operator on the GPU. Each
+/// particle adds products dr·gr of two sums of at most a few hundred terms m|∇W| (or Ψ|∇W|, with
+/// wall weights ≤ ~1), so B = 800 m max|∇W| bounds each factor, and an entry, a sum of at most
+/// 64 × 64 such products, stays under 2^12 B². The unit B² 2^-44 leaves the sum 2^6 of headroom
+/// in 2^63, and resolves each product to ~1e-10 of itself.
+pub fn coarse_unit(mass: f32, h: f32) -> f32 {
+    let grad_max = 2.0 * CubicSpline::new(h).sigma() / h;
+    let b = 800.0 * mass * grad_max;
+    b * b * 2f32.powi(-44)
 }
 
 impl GpuParams {
@@ -85,6 +116,7 @@ impl GpuParams {
         let cubic = CubicSpline::new(h);
         let [poly6, spiky, visc_lap] = SeedKernels::new(h).constants();
         let cohesion = Cohesion::new(h);
+        let lat = Lattice::of(&u.grid(), h);
         GpuParams {
             n_candidates: counts.0,
             n_sinks: counts.1,
@@ -112,6 +144,15 @@ impl GpuParams {
             dens_warm: DENSITY_WARM_START,
             cheb_t: solve.chebyshev_t,
             cheb_delay: CHEBYSHEV_DELAY,
+            c_nx: lat.dims.x as u32,
+            c_ny: lat.dims.y as u32,
+            c_nz: lat.dims.z as u32,
+            c_max_iters: COARSE_MAX_ITERS,
+            c_spacing: lat.spacing,
+            c_unit_m: coarse_unit(u.mass, h),
+            c_min_weight: lat.min_weight(h),
+            c_tol: COARSE_TOL as f32,
+            c_accept: COARSE_ACCEPT as f32,
         }
     }
 }

@@ -118,6 +118,8 @@ pub struct GpuSolver {
     trace: Vec<(Pass, Stage)>,
     error: Option<GpuError>,
     obstacles: Vec<GpuObstacle>,
+    /// Nodes of the coarse lattice of the grid (`cpu::coarse::Lattice`).
+    coarse_nodes: usize,
 }
 
 impl std::fmt::Debug for GpuSolver {
@@ -247,6 +249,7 @@ impl GpuSolver {
             trace: Vec::new(),
             error: None,
             obstacles,
+            coarse_nodes: crate::physics::Lattice::of(&statics.grid, statics.grid.cell).nodes(),
         };
         s.upload_statics(statics)?;
         s.upload(p)?;
@@ -363,6 +366,27 @@ impl GpuSolver {
     ) -> GpuResult<()> {
         let mut enc = self.test_encoder(u, solve)?;
         self.dispatch(&mut enc, pipe, record::Work::Threads(threads))?;
+        self.ctx.queue.submit([enc.finish()]);
+        self.ctx.wait()
+    }
+
+    /// Records one pass outside a solve loop on the current state, for `u.n` particles, and
+    /// runs it (parity tests of passes of several dispatches).
+    pub fn run_pass(
+        &mut self,
+        pass: crate::recipe::Pass,
+        u: &SimUniforms,
+        solve: &SolveSettings,
+    ) -> GpuResult<()> {
+        let mut enc = self.test_encoder(u, solve)?;
+        let z = record::StepSizes {
+            n: u.n,
+            nb: self.sizes.boundary,
+            cap: self.sizes.capacity,
+            cand: 0,
+            upper: u.n,
+        };
+        self.record(&mut enc, pass, z, false)?;
         self.ctx.queue.submit([enc.finish()]);
         self.ctx.wait()
     }

@@ -31,17 +31,17 @@ const ARGS_REDUCE: u64 = 24;
 
 /// The sizes of one step's dispatches.
 #[derive(Debug, Clone, Copy)]
-struct StepSizes {
+pub(super) struct StepSizes {
     /// Active particles at the start of the step.
-    n: u32,
+    pub(super) n: u32,
     /// Boundary particles.
-    nb: u32,
+    pub(super) nb: u32,
     /// Particle capacity.
-    cap: u32,
+    pub(super) cap: u32,
     /// Emitter candidates uploaded.
-    cand: u32,
+    pub(super) cand: u32,
     /// Particles a pass after `emit` may see: n + candidates, at most the capacity.
-    upper: u32,
+    pub(super) upper: u32,
 }
 
 impl GpuSolver {
@@ -184,7 +184,7 @@ impl GpuSolver {
 
     /// Records one pass; `looped`: inside a solve loop, where the sizes come from `args` so that
     /// a converged solve's remaining iterations dispatch nothing.
-    fn record(
+    pub(super) fn record(
         &mut self,
         enc: &mut wgpu::CommandEncoder,
         pass: Pass,
@@ -220,12 +220,27 @@ impl GpuSolver {
             // fused into the pass before it: dfsph_alpha (κᵛ) and the kick (κ)
             Pass::DfsphAlpha => self.dispatch(enc, Pipe::DfsphAlpha, particles)?,
             Pass::WarmStart(_) => {}
-            // `Backend::supports` keeps a recipe with it off the GPU
-            Pass::Coarse(_) => {
-                return Err(GpuError::Unsupported(crate::backend::Unsupported(format!(
-                    "the GPU backend has no WGSL form of stage {}",
-                    Stage::Coarse
-                ))));
+            Pass::Coarse(solve) => {
+                self.ensure_coarse()?;
+                enc.clear_buffer(self.bufs.get("cnode")?, 0, None);
+                enc.clear_buffer(self.bufs.get("cmat")?, 0, None);
+                let (residual, field, prolong) = match solve {
+                    Solve::Divergence => (
+                        Pipe::CoarseResidualDivergence,
+                        Pipe::CoarseFieldKappaV,
+                        Pipe::CoarseProlongKappaV,
+                    ),
+                    Solve::Density => (
+                        Pipe::CoarseResidualDensity,
+                        Pipe::CoarseFieldKappa,
+                        Pipe::CoarseProlongKappa,
+                    ),
+                };
+                self.dispatch(enc, residual, particles)?;
+                self.dispatch(enc, field, particles)?;
+                self.dispatch(enc, Pipe::CoarseAssemble, particles)?;
+                self.dispatch(enc, Pipe::CoarseSolve, Work::Groups(1))?;
+                self.dispatch(enc, prolong, particles)?;
             }
             Pass::ResetWalls => enc.clear_buffer(self.bufs.get("bapplied")?, 0, None),
             Pass::WallPressure(total) => {
@@ -315,6 +330,19 @@ impl GpuSolver {
             }
             Pass::Check => self.dispatch(enc, Pipe::Check, Work::Threads(z.upper))?,
         }
+        Ok(())
+    }
+
+    /// Sizes the coarse correction's buffers on its first use (a simulation that never runs
+    /// `twolevel` never pays for them) and makes the bind groups that hold them again.
+    fn ensure_coarse(&mut self) -> GpuResult<()> {
+        if self.bufs.has_coarse() {
+            return Ok(());
+        }
+        let nodes = self.coarse_nodes as u64;
+        let cap = u64::from(self.sizes.capacity.max(1));
+        self.bufs.grow_coarse(&self.ctx, cap, nodes)?;
+        self.groups = super::bind_groups(&self.ctx, &self.pipes, &self.bufs, self.sizes.uslot)?;
         Ok(())
     }
 

@@ -29,6 +29,8 @@ pub fn file(name: &str) -> Option<&'static str> {
 pub const ATOMIC_VIEWS: &[(&str, &str)] = &[
     ("cell_id.wgsl", "cell_start"),
     ("check.wgsl", "ctrl"),
+    ("coarse.wgsl", "cmat"),
+    ("coarse.wgsl", "cnode"),
     ("integrate.wgsl", "ctrl"),
     ("reduce.wgsl", "ctrl"),
 ];
