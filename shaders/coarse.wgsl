@@ -295,9 +295,18 @@ fn at(v: u32, q: u32) -> u32 {
     return v * n_nodes() + q;
 }
 
+// Entry st of row q, once `solve` has converted the row to f32 in place (its low word).
 fn m_entry(q: u32, st: u32) -> f32 {
-    let e = 2u * (q * CST + st);
-    return join64(atomicLoad(&cmat[e]), atomicLoad(&cmat[e + 1u]), g.c_unit_m);
+    return bitcast<f32>(atomicLoad(&cmat[2u * (q * CST + st)]));
+}
+
+// Converts row q from the assembly's fixed point to f32, in its low words.
+fn convert_row(q: u32) {
+    for (var st = 0u; st < CST; st++) {
+        let e = 2u * (q * CST + st);
+        let v = join64(atomicLoad(&cmat[e]), atomicLoad(&cmat[e + 1u]), g.c_unit_m);
+        atomicStore(&cmat[e], bitcast<u32>(v));
+    }
 }
 
 // dst = M src on the active nodes (0 elsewhere).
@@ -340,6 +349,7 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
     let nn = n_nodes();
     let bscale = -u.rho0 / (u.dt * u.dt);
     for (var q = lid; q < nn; q += SW) {
+        convert_row(q);
         let w = f32(atomicLoad(&cnode[q])) / WEIGHT_ONE;
         let d = m_entry(q, CCENTRE);
         let live = w >= g.c_min_weight && d != 0.0;

@@ -8,6 +8,8 @@
 #   bash .ci/device/gpu.sh hydro           # the resting tank on the GPU at H/dp = 24 and 48, 2 s
 #   bash .ci/device/gpu.sh dam             # the dam break on the GPU at a/dp = 40
 #   bash .ci/device/gpu.sh developed       # DFSPH and WCSPH at 100k and 1M, a dam break from 0.3 s
+#   HYDRO_SOLVERS=twolevel bash .ci/device/gpu.sh hydro      # the two-level solve on the GPU
+#   DEV_SOLVERS=dfsph DEV_LINEAR=twolevel bash .ci/device/gpu.sh developed
 #
 # Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
 # seconds), and each writes its files as it finishes, so a run cut short keeps what it did:
@@ -99,11 +101,12 @@ for part in "$@"; do
     developed)
         # issue 13's benchmark: ms per step, iterations, measured error and the real-time factor
         # of a developed dam break (timed from 0.3 s simulated), DFSPH at its default tolerance
-        for solver in dfsph wcsph; do
+        # (DEV_SOLVERS: the methods, default dfsph wcsph; DEV_LINEAR: DFSPH's linear solver)
+        for solver in ${DEV_SOLVERS:-dfsph wcsph}; do
+            f="$W/developed_gpu_$solver${DEV_LINEAR:+_$DEV_LINEAR}"
             timeout "${DEV_T:-150}" $B scale --backend gpu --sizes "${DEV_SIZES:-100000,1000000}" --solver $solver \
-                --steps 30 --from 0.3 --json > "$W/developed_gpu_$solver.jsonl" \
-                2> "$W/developed_gpu_$solver.err"
-            stamp "developed $solver rc=$?"; tee -a "$L" < "$W/developed_gpu_$solver.jsonl"
+                --steps 30 --from 0.3 ${DEV_LINEAR:+--linear-solver $DEV_LINEAR} --json > "$f.jsonl" 2> "$f.err"
+            stamp "developed $solver ${DEV_LINEAR:-} rc=$?"; tee -a "$L" < "$f.jsonl"
         done ;;
     *) stamp "unknown part $part (want stress, skip, pareto, node, ab, hydro, dam, developed)" ;;
     esac
