@@ -601,7 +601,7 @@ fn pareto(
         plan.jobs.retain(|j| cs.iter().any(|c| c == j.case.name()));
     }
     if backend != Backend::Cpu {
-        // salva3d and the two-level solve run on the CPU only: their rows come from a CPU run
+        // salva3d runs on the CPU only: its rows come from a CPU run
         plan.jobs.retain(|j| !j.method.cpu_only());
     }
     let choice = backend.choice();

@@ -24,8 +24,8 @@ use std::fmt::Write as _;
 pub enum MethodSpec {
     /// Our DFSPH at a density tolerance (%).
     Dfsph(f64),
-    /// Our DFSPH with the two-level solve (`dfsph_linear_solver = twolevel`, CPU only) at a
-    /// density tolerance (%).
+    /// Our DFSPH with the two-level solve (`dfsph_linear_solver = twolevel`) at a density
+    /// tolerance (%).
     TwoLevel(f64),
     /// Our WCSPH with c0 = factor × v_max.
     Wcsph(f64),
@@ -57,10 +57,9 @@ impl MethodSpec {
             MethodSpec::Seed(n) => format!("cap={n}"),
         }
     }
-    /// Whether the method runs on the CPU only: salva3d (a CPU library) and the two-level solve
-    /// (its `coarse` stage has no WGSL form yet).
+    /// Whether the method runs on the CPU only: salva3d (a CPU library).
     pub fn cpu_only(&self) -> bool {
-        matches!(self, MethodSpec::Salva(_) | MethodSpec::TwoLevel(_))
+        matches!(self, MethodSpec::Salva(_))
     }
     /// Series label.
     pub fn label(&self) -> String {
