@@ -1,6 +1,6 @@
 // coarse.wgsl (stage `coarse`): the coarse-grid correction of the two-level DFSPH solve
 // (dfsph_linear_solver = twolevel). CPU twin: cpu::coarse, which documents the method: the same
-// lattice (g.c_*, cpu::coarse::lattice), field, Galerkin operator M = P^T D G P and
+// lattice (g.c_*, physics::Lattice), field, Galerkin operator M = P^T D G P and
 // Jacobi-preconditioned BiCGSTAB. What differs on the GPU: M is assembled afresh for every
 // correction (the CPU keeps it while the particles barely move), from per-particle outer
 // products added with 64-bit fixed-point atomics (WGSL has neither f64 nor float atomics), and
@@ -16,9 +16,9 @@
 // Reads: u, g, pos, cell_start, bpos, bstart, vel, s, nbr, warm. Writes: cres, cnode, cmat,
 // cvec, warm, s.z.
 
-const CR: i32 = 3;             // a node couples to the 7 x 7 x 7 around it (cpu::coarse R)
+const CR: i32 = 3;             // a node couples to the 7 x 7 x 7 around it (physics::COARSE_REACH)
 const CW: i32 = 7;
-const CST: u32 = 343u;         // stencil entries per node
+const CST: u32 = 343u;         // stencil entries per node (physics::COARSE_STENCIL)
 const CCENTRE: u32 = 171u;     // the diagonal
 const TWO32: f32 = 4294967296.0;
 const WEIGHT_ONE: f32 = 1048576.0;     // node weights in units of 2^-20

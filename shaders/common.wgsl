@@ -76,7 +76,7 @@ struct GpuParams {
     dens_warm: f32,      // density warm-start weight (cpu::DENSITY_WARM_START)
     cheb_t: f32,         // Chebyshev parameter t (physics::chebyshev_t)
     cheb_delay: u32,     // Jacobi iterations before the acceleration (physics::CHEBYSHEV_DELAY)
-    c_nx: u32,           // coarse lattice nodes along x (cpu::coarse::Lattice)
+    c_nx: u32,           // coarse lattice nodes along x (physics::Lattice)
     c_ny: u32,           // ... along y
     c_nz: u32,           // ... along z
     c_max_iters: u32,    // coarse solve iteration cap (physics::COARSE_MAX_ITERS)

@@ -40,6 +40,13 @@ pub const CHEBYSHEV_DELAY: u32 = 2;
 /// The two-level solve's node spacing, in supports h: trilinear hat functions on nodes 2h apart
 /// (`cpu::coarse`).
 pub const COARSE_SPACING_H: f32 = 2.0;
+/// The reach of a coarse node's coupling in the Galerkin operator, in nodes per axis: a
+/// particle's rows touch the 4 × 4 × 4 nodes around it, so two nodes up to 3 apart share one.
+pub const COARSE_REACH: i32 = 3;
+/// Entries per node of the coarse operator: the (2 [`COARSE_REACH`] + 1)³ nodes around it
+/// (`shaders/coarse.wgsl` writes the same 343 as `CST`).
+pub const COARSE_STENCIL: usize =
+    ((2 * COARSE_REACH + 1) * (2 * COARSE_REACH + 1) * (2 * COARSE_REACH + 1)) as usize;
 
 /// The coarse solve's relative residual (BiCGSTAB in f64) and its iteration cap; the coarse
 /// systems of the resting tank took 10–12 iterations at H/dp = 24.
@@ -170,7 +177,7 @@ pub const DT_ITERATION_FACTOR_MIN: f64 = 1.0 / 64.0;
 
 /// The coarse lattice of the two-level DFSPH solve (`coarse` stage) on a grid: nodes [`COARSE_SPACING_H`] supports apart from the grid's
 /// origin, covering it with a node to spare on each side. Both backends build theirs from this.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Lattice {
     /// The position of node (0, 0, 0).
     pub origin: Vec3,

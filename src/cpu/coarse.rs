@@ -33,17 +33,17 @@
 use super::common::Ctx;
 use crate::physics::Lattice;
 use crate::physics::{
-    COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_REBUILD_DRIFT, COARSE_REBUILD_SET, COARSE_TOL,
-    MIN_DIVERGENCE_NEIGHBORS,
+    COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_REACH, COARSE_REBUILD_DRIFT, COARSE_REBUILD_SET,
+    COARSE_STENCIL, COARSE_TOL, MIN_DIVERGENCE_NEIGHBORS,
 };
 use crate::recipe::Solve;
 use glam::{IVec3, Vec3, Vec4};
 use rayon::prelude::*;
 
 /// The reach of a node's coupling in nodes per axis, and the stencil's width and size.
-const R: i32 = 3;
+const R: i32 = COARSE_REACH;
 const W: i32 = 2 * R + 1;
-const STENCIL: usize = (W * W * W) as usize;
+const STENCIL: usize = COARSE_STENCIL;
 /// The stencil's centre (the diagonal).
 const CENTRE: usize = STENCIL / 2;
 /// Particle chunks of the assembly, each summed into the rows its z-slab touches (a fixed count:
@@ -64,9 +64,8 @@ pub struct Fields<'a> {
 /// One solve's coarse lattice, its operator and scratch.
 #[derive(Debug, Clone, Default)]
 pub struct Coarse {
-    origin: Vec3,
-    spacing: f32,
-    dims: IVec3,
+    /// The lattice `m` was built on.
+    lat: Lattice,
     /// Per particle: in the coarse field.
     inside: Vec<bool>,
     /// Per particle: the solve's residual (0 outside its active set).
@@ -115,11 +114,11 @@ fn unflatten(a: usize, w: i32) -> IVec3 {
 
 impl Coarse {
     fn node(&self, c: IVec3) -> usize {
-        node_index(c, self.dims)
+        node_index(c, self.lat.dims)
     }
 
     fn n_nodes(&self) -> usize {
-        (self.dims.x * self.dims.y * self.dims.z) as usize
+        self.lat.nodes()
     }
 
     /// Forgets the operator (the particles jumped: a rollback, a reload).
@@ -144,11 +143,11 @@ impl Coarse {
             .map(|v| v.truncate().length())
             .reduce(|| 0.0, f32::max);
         self.drift += ctx.u.dt * v_max;
-        let spacing = Lattice::of(&ctx.g, ctx.h).spacing;
-        let fresh = !self.built || self.spacing != spacing || self.origin != ctx.g.origin;
+        let lat = Lattice::of(&ctx.g, ctx.h);
+        let fresh = !self.built || self.lat != lat;
         let rebuilt = fresh
             || self.field_change(ctx) > f64::from(COARSE_REBUILD_SET)
-            || self.drift > COARSE_REBUILD_DRIFT * spacing;
+            || self.drift > COARSE_REBUILD_DRIFT * lat.spacing;
         if rebuilt {
             self.build(ctx, f.density);
         }
@@ -165,7 +164,11 @@ impl Coarse {
             x.fill(0.0);
             self.built = false;
         }
-        let (origin, dims) = (self.origin, self.dims);
+        let Lattice {
+            origin,
+            spacing,
+            dims,
+        } = self.lat;
         let inside = &self.inside;
         kappa[..n]
             .par_iter_mut()
@@ -196,7 +199,7 @@ impl Coarse {
         let mut out = vec![0.0f64; self.n_nodes()];
         for i in 0..ctx.n {
             if self.inside[i] {
-                let (base, w) = hat(self.origin, self.spacing, ctx.x(i));
+                let (base, w) = hat(self.lat.origin, self.lat.spacing, ctx.x(i));
                 for (c, wc) in w.iter().enumerate() {
                     out[self.node(base + corner(c))] += f64::from(*wc);
                 }
@@ -245,9 +248,12 @@ impl Coarse {
     fn build(&mut self, ctx: &Ctx<'_>, density: &[f32]) {
         let (n, m, k, h) = (ctx.n, ctx.m, ctx.k, ctx.h);
         let g = ctx.g;
-        let lat = Lattice::of(&g, h);
-        (self.origin, self.spacing, self.dims) = (lat.origin, lat.spacing, lat.dims);
-        let (origin, spacing, dims) = (self.origin, self.spacing, self.dims);
+        self.lat = Lattice::of(&g, h);
+        let Lattice {
+            origin,
+            spacing,
+            dims,
+        } = self.lat;
         let nn = self.n_nodes();
         let inside = &self.inside;
         let inv_rho0_2 = 1.0 / (ctx.u.rho0 * ctx.u.rho0);
@@ -375,7 +381,7 @@ impl Coarse {
                 .for_each(|(o, v)| *o += v);
         }
         self.built_weights = self.field_weights(ctx);
-        let min_weight = f64::from(lat.min_weight(h));
+        let min_weight = f64::from(self.lat.min_weight(h));
         let (m_ref, w_ref) = (&self.m, &self.built_weights);
         self.active = (0..nn as u32)
             .filter(|&r| {
@@ -388,7 +394,7 @@ impl Coarse {
 
     /// y = M x over the active nodes (x, y indexed by node).
     fn apply(&self, x: &[f64], y: &mut [f64]) {
-        let dims = self.dims;
+        let dims = self.lat.dims;
         let m = &self.m;
         let vals: Vec<f64> = self
             .active
@@ -497,7 +503,7 @@ impl Coarse {
             if !self.inside[i] || self.res[i] == 0.0 {
                 continue;
             }
-            let (base, w) = hat(self.origin, self.spacing, ctx.x(i));
+            let (base, w) = hat(self.lat.origin, self.lat.spacing, ctx.x(i));
             for (c, wc) in w.iter().enumerate() {
                 b[self.node(base + corner(c))] -= f64::from(*wc) * f64::from(self.res[i]) / scale;
             }

@@ -8,9 +8,7 @@ use std::num::NonZeroU64;
 
 use super::device::GpuContext;
 use super::error::{GpuError, GpuResult};
-
-/// Entries per node of the coarse operator (7 × 7 × 7, `cpu::coarse`).
-const COARSE_STENCIL: u64 = 343;
+use crate::physics::COARSE_STENCIL;
 
 /// Bind `len` bytes of a buffer from `offset`.
 pub fn range(b: &wgpu::Buffer, offset: u64, len: u64) -> wgpu::BindingResource<'_> {
@@ -156,7 +154,7 @@ impl Buffers {
         let sizes = [
             ("cres", cap),
             ("cnode", 3 * nodes),
-            ("cmat", 2 * COARSE_STENCIL * nodes),
+            ("cmat", 2 * COARSE_STENCIL as u64 * nodes),
             ("cvec", 11 * nodes),
         ];
         for (name, elems) in sizes {

@@ -72,7 +72,7 @@ pub struct GpuParams {
     pub cheb_t: f32,
     /// Jacobi iterations before the Chebyshev acceleration starts.
     pub cheb_delay: u32,
-    /// Coarse lattice nodes along x (`cpu::coarse::Lattice`).
+    /// Coarse lattice nodes along x (`physics::Lattice`).
     pub c_nx: u32,
     /// Coarse lattice nodes along y.
     pub c_ny: u32,

@@ -118,7 +118,7 @@ pub struct GpuSolver {
     trace: Vec<(Pass, Stage)>,
     error: Option<GpuError>,
     obstacles: Vec<GpuObstacle>,
-    /// Nodes of the coarse lattice of the grid (`cpu::coarse::Lattice`).
+    /// Nodes of the coarse lattice of the grid (`physics::Lattice`).
     coarse_nodes: usize,
 }
 
