@@ -2,14 +2,15 @@
 // (dfsph_linear_solver = twolevel). CPU twin: cpu::coarse, which documents the method: the same
 // lattice (g.c_*, physics::Lattice), field, Galerkin operator M = P^T D G P and
 // Jacobi-preconditioned BiCGSTAB. What differs on the GPU: M is assembled afresh for every
-// correction (the CPU keeps it while the particles barely move), from per-particle outer
-// products added with 64-bit fixed-point atomics (WGSL has neither f64 nor float atomics), and
-// the coarse system is solved in f32 by one workgroup.
+// correction (the CPU keeps it while the particles barely move), summed per lattice cell and
+// added with 64-bit fixed-point atomics (WGSL has neither f64 nor float atomics), and the
+// coarse system is solved in f32 by one workgroup.
 // Entries, in recording order (gpu::record, Pass::Coarse):
 //   residual_density | residual_divergence: cres = (r / rho0 | r dt / rho0, interior);
 //   field_kappa | field_kappa_v: the complementarity with kappa, cres = (res, inside); node
 //     weights and the restricted residual into cnode;
-//   assemble: M into cmat;
+//   assemble: M into cmat, one workgroup per lattice cell;
+//   prepare: M in f32, the preconditioner and the right-hand side, one thread per node;
 //   solve: BiCGSTAB on the active nodes, the best iterate (0 if its relative residual is above
 //     g.c_accept) into cvec[BEST];
 //   prolong_kappa | prolong_kappa_v: kappa += rho P x, projected at 0; s.z = the change / rho.
@@ -24,7 +25,7 @@ const TWO32: f32 = 4294967296.0;
 const WEIGHT_ONE: f32 = 1048576.0;     // node weights in units of 2^-20
 const B_UNIT: f32 = 9.094947e-13;      // the restricted residual in units of 2^-40
 
-// cvec: vectors of n_nodes() f32 each
+// cvec: vectors of n_nodes() f32 each, then the solve's scalars and partial sums
 const BEST: u32 = 0u;
 const VX: u32 = 1u;
 const VR: u32 = 2u;
@@ -173,17 +174,39 @@ particle!(field_kappa_v) {
     field(i, warm[i].y);
 }
 
-// ---- assemble: M = P^T D G P, one particle's outer product at a time (cpu::Coarse::build) ----
+// ---- assemble: M = P^T D G P (cpu::Coarse::build), one workgroup per lattice cell ----
+// The lattice and the grid share their origin and the spacing is two cells
+// (physics::COARSE_SPACING_H supports, a cell being one), so the particles of lattice cell L
+// are those of grid cells 2L + {0, 1}^3, and every one of them touches only the 4 x 4 x 4 node
+// block from L - 1. Each thread builds its particle's rows over the block (d: its divergence
+// of the hat functions, g: their pressure gradient at it), AB particles at a time put theirs in
+// workgroup memory, and thread t sums the entries (a, b) = (t / 64 + 2 k, t % 64), k < 32, over
+// them. The cell then adds each entry of its block once, instead of every particle adding its
+// own outer product.
 
-// Adds a row of the lattice block at `lo` (4 x 4 x 4): the hat weights of x times v.
+const AW: u32 = 128u;  // the workgroup of `assemble` (its row in gpu::stages)
+const AB: u32 = 8u;    // particles whose rows are in workgroup memory at once
+const AE: u32 = 32u;   // block entries per thread: 64 * 64 / AW
+var<workgroup> rows_d: array<f32, 1536>;  // [slot][axis][node]: (p * 3 + axis) * 64 + a
+var<workgroup> rows_g: array<f32, 1536>;
+var<workgroup> span: array<u32, 9>;       // the cell's 4 runs of particles: first[4], len[4], total
+
+// Node a of the block at lo (4 x 4 x 4, x fastest) for lattice coordinates l; a coordinate a
+// rounding off the block (a particle on a cell face) goes to the nearest block node, where its
+// hat weight is ~0.
+fn block_entry(l: vec3<i32>) -> u32 {
+    let c = clamp(l, vec3<i32>(0), vec3<i32>(3));
+    return u32(c.x + 4 * (c.y + 4 * c.z));
+}
+
+// Adds a row of the block at lo: the hat weights of x times v.
 fn add_hat(x: vec3<f32>, v: vec3<f32>, lo: vec3<i32>, gr: ptr<function, array<vec3<f32>, 64>>,
            dr: ptr<function, array<vec3<f32>, 64>>) {
     let sp = lat_pos(x);
     let b = vec3<i32>(floor(sp));
     let f = sp - floor(sp);
     for (var k = 0u; k < 8u; k++) {
-        let l = b + corner(k) - lo;
-        let a = u32(l.x + 4 * (l.y + 4 * l.z));
+        let a = block_entry(b + corner(k) - lo);
         let w = hat_w(f, k);
         (*gr)[a] -= v * w;
         (*dr)[a] += v * w;
@@ -206,11 +229,11 @@ fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, gr: ptr<function, array<vec3<f
             let rho = s[j].x;
             let wf = w * rho * rho * g.inv_rho0 * g.inv_rho0;
             let sp = lat_pos(pos[j].xyz);
-            let hb = vec3<i32>(floor(sp));
+            let l = clamp(vec3<i32>(floor(sp)) - wlo, vec3<i32>(0), vec3<i32>(1));
             let f = sp - floor(sp);
             for (var k = 0u; k < 8u; k++) {
-                let l = hb + corner(k) - wlo;
-                cw[u32(l.x + 3 * (l.y + 3 * l.z))] += wf * hat_w(f, k);
+                let e = l + corner(k);
+                cw[u32(e.x + 3 * (e.y + 3 * e.z))] += wf * hat_w(f, k);
             }
         }
     }
@@ -219,83 +242,179 @@ fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, gr: ptr<function, array<vec3<f
     }
     for (var l = 0u; l < 27u; l++) {
         if (cw[l] != 0.0) {
-            let t = wlo + unflatten(l, 3u) - lo;
-            (*gr)[u32(t.x + 4 * (t.y + 4 * t.z))] -= gk * (cw[l] / sw);
+            (*gr)[block_entry(wlo + unflatten(l, 3u) - lo)] -= gk * (cw[l] / sw);
         }
     }
 }
 
-particle!(assemble) {
+// Particle i's rows over the block at lo.
+fn particle_rows(i: u32, lo: vec3<i32>, gr: ptr<function, array<vec3<f32>, 64>>,
+                 dr: ptr<function, array<vec3<f32>, 64>>) {
     let x = pos[i].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;
     let m = u.mass;
-    let lo = lat_floor(x - vec3<f32>(2.0 * u.h));
-    var gr: array<vec3<f32>, 64>;
-    var dr: array<vec3<f32>, 64>;
     var own = vec3<f32>(0.0);
     neighbors!(fluid) {
         let gm = cubic_grad(u, g, d, sqrt(r2)) * m;
         own += gm;
         if (j != i && cres[j].y > 0.5) {
-            add_hat(pos[j].xyz, gm, lo, &gr, &dr);
+            add_hat(pos[j].xyz, gm, lo, gr, dr);
         }
     }
     neighbors!(boundary) {
         let gk = cubic_grad(u, g, d, sqrt(r2)) * q.w;
         own += gk;
-        add_wall(k, gk, lo, &gr);
+        add_wall(k, gk, lo, gr);
     }
     if (cres[i].y > 0.5) {
-        add_hat(x, own, lo, &gr, &dr);
+        add_hat(x, own, lo, gr, dr);
     }
-    for (var a = 0u; a < 64u; a++) {
-        let da = dr[a];
-        if (all(da == vec3<f32>(0.0))) {
+}
+
+// The lattice cells the grid's cells fall in, per axis.
+fn lattice_cells() -> vec3<u32> {
+    return (vec3<u32>(u.nx, u.ny, u.nz) + vec3<u32>(1u)) / 2u;
+}
+
+@compute @workgroup_size(128)
+fn assemble(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>,
+            @builtin(num_workgroups) nwg: vec3<u32>) {
+    let lc = lattice_cells();
+    let cell = wid.x + wid.y * nwg.x;
+    if (cell >= lc.x * lc.y * lc.z) {
+        return;
+    }
+    let cl = vec3<u32>(cell % lc.x, (cell / lc.x) % lc.y, cell / (lc.x * lc.y));
+    let lo = vec3<i32>(cl) - vec3<i32>(1);
+    if (lid < 4u) {
+        // run (y, z) of the cell: grid cells 2L.x .. 2L.x + 1 of one row, consecutive
+        let gc = 2u * cl + vec3<u32>(0u, lid & 1u, lid >> 1u);
+        var first = 0u;
+        var len = 0u;
+        if (gc.y < u.ny && gc.z < u.nz) {
+            let c0 = cell_index(u, gc.x, gc.y, gc.z);
+            first = cell_start[c0];
+            len = cell_start[c0 + min(2u, u.nx - gc.x)] - first;
+        }
+        span[lid] = first;
+        span[4u + lid] = len;
+    }
+    workgroupBarrier();
+    if (lid == 0u) {
+        span[8u] = span[4u] + span[5u] + span[6u] + span[7u];
+    }
+    let total = workgroupUniformLoad(&span[8u]);
+    if (total == 0u) {
+        return;
+    }
+    var acc: array<f32, 32>;
+    let eb = lid % 64u;
+    let ea = lid / 64u;
+    for (var chunk = 0u; chunk < total; chunk += AW) {
+        // this thread's particle, if any
+        var gr: array<vec3<f32>, 64>;
+        var dr: array<vec3<f32>, 64>;
+        var p = chunk + lid;
+        if (p < total) {
+            var run = 0u;
+            while (p >= span[4u + run]) {
+                p -= span[4u + run];
+                run++;
+            }
+            particle_rows(span[run] + p, lo, &gr, &dr);
+        }
+        let here = min(total - chunk, AW);
+        for (var bt = 0u; bt < here; bt += AB) {
+            if (lid >= bt && lid < bt + AB) {
+                let o = (lid - bt) * 192u;
+                for (var a = 0u; a < 64u; a++) {
+                    rows_d[o + a] = dr[a].x;
+                    rows_d[o + 64u + a] = dr[a].y;
+                    rows_d[o + 128u + a] = dr[a].z;
+                    rows_g[o + a] = gr[a].x;
+                    rows_g[o + 64u + a] = gr[a].y;
+                    rows_g[o + 128u + a] = gr[a].z;
+                }
+            }
+            workgroupBarrier();
+            for (var q = 0u; q < min(AB, here - bt); q++) {
+                let o = q * 192u;
+                let gb = vec3<f32>(rows_g[o + eb], rows_g[o + 64u + eb], rows_g[o + 128u + eb]);
+                if (all(gb == vec3<f32>(0.0))) {
+                    continue;
+                }
+                for (var k = 0u; k < AE; k++) {
+                    let a = ea + 2u * k;
+                    acc[k] += rows_d[o + a] * gb.x + rows_d[o + 64u + a] * gb.y + rows_d[o + 128u + a] * gb.z;
+                }
+            }
+            workgroupBarrier();
+        }
+    }
+    let ub = unflatten(eb, 4u);
+    for (var k = 0u; k < AE; k++) {
+        if (acc[k] == 0.0) {
             continue;
         }
+        let a = ea + 2u * k;
         let ua = unflatten(a, 4u);
         let na = lo + ua;
-        if (!in_lattice(na)) {
-            continue;
-        }
-        let row = node_of(na) * CST;
-        for (var b = 0u; b < 64u; b++) {
-            let gb = gr[b];
-            if (all(gb == vec3<f32>(0.0))) {
-                continue;
-            }
-            let o = unflatten(b, 4u) - ua + vec3<i32>(CR);
-            add_m(row + u32(o.x + CW * (o.y + CW * o.z)), dot(da, gb));
+        if (in_lattice(na)) {
+            let o = ub - ua + vec3<i32>(CR);
+            add_m(node_of(na) * CST + u32(o.x + CW * (o.y + CW * o.z)), acc[k]);
         }
     }
 }
 
-// ---- solve: BiCGSTAB on the active nodes, by one workgroup (cpu::Coarse::solve) ----
+// ---- the coarse system: prepare, then BiCGSTAB as a chain of dispatches ----
+// Jacobi-preconditioned BiCGSTAB (cpu::Coarse::solve) with its vectors over all nodes and its
+// scalars in cvec's tail. Every step of an iteration is a dispatch, recorded
+// physics::COARSE_GPU_ITERS times: the per-node steps (bicg_p, bicg_v, bicg_s, bicg_t, bicg_x,
+// one thread per node, indirect on args[9..12]) write the partial sums of their dot products per
+// workgroup, and the one-workgroup steps (bicg_start, bicg_alpha, bicg_omega, bicg_check) sum
+// them in a fixed order, update the scalars and, once the solve has converged, stagnated or
+// broken down, zero args[9..12], so the iterations already recorded dispatch no workgroup. No
+// readback: bicg_finish takes the best iterate.
 
-const SW: u32 = 256u;   // the workgroup of `solve` (its row in gpu::stages)
+const NW: u32 = 256u;   // the node and scalar steps' workgroup (layout::COARSE_NODE_GROUP)
 var<workgroup> red: array<f32, 256>;
+var<workgroup> red2: array<f32, 256>;
 
-// The sum of v over the workgroup, the same value in every thread.
-fn wsum(lid: u32, v: f32) -> f32 {
-    red[lid] = v;
-    workgroupBarrier();
-    for (var w = SW / 2u; w > 0u; w = w / 2u) {
-        if (lid < w) {
-            red[lid] += red[lid + w];
-        }
-        workgroupBarrier();
-    }
-    let total = workgroupUniformLoad(&red[0]);
-    workgroupBarrier();
-    return total;
-}
+// cvec's tail after the 11 vectors: the scalars, then two partial sums per node workgroup
+const S_BNORM: u32 = 0u;
+const S_RHO: u32 = 1u;
+const S_ALPHA: u32 = 2u;
+const S_OMEGA: u32 = 3u;
+const S_BETA: u32 = 4u;
+const S_BEST: u32 = 5u;      // the best relative residual so far (gpu::layout::COARSE_S_BEST)
+const S_IMPROVED: u32 = 6u;  // 1: the last check found a new best, X is to be kept
+const S_DONE: u32 = 7u;      // 1: no further iteration
+const S_ITERS: u32 = 8u;     // iterations checked (gpu::layout::COARSE_S_ITERS)
+const N_SCALARS: u32 = 9u;   // gpu::layout::COARSE_SCALARS
 
 fn at(v: u32, q: u32) -> u32 {
     return v * n_nodes() + q;
 }
 
-// Entry st of row q, once `solve` has converted the row to f32 in place (its low word).
+fn scalar(k: u32) -> u32 {
+    return 11u * n_nodes() + k;
+}
+
+fn node_groups() -> u32 {
+    return (n_nodes() + NW - 1u) / NW;
+}
+
+// Partial sum k (0 or 1) of node workgroup w.
+fn partial(k: u32, w: u32) -> u32 {
+    return 11u * n_nodes() + N_SCALARS + k * node_groups() + w;
+}
+
+fn unflatten_node(q: u32) -> vec3<i32> {
+    return vec3<i32>(i32(q % g.c_nx), i32((q / g.c_nx) % g.c_ny), i32(q / (g.c_nx * g.c_ny)));
+}
+
+// Entry st of row q, once `prepare` has converted the row to f32 in place (its low word).
 fn m_entry(q: u32, st: u32) -> f32 {
     return bitcast<f32>(atomicLoad(&cmat[2u * (q * CST + st)]));
 }
@@ -309,121 +428,264 @@ fn convert_row(q: u32) {
     }
 }
 
-// dst = M src on the active nodes (0 elsewhere).
-fn apply(lid: u32, src: u32, dst: u32) {
-    let nn = n_nodes();
-    for (var q = lid; q < nn; q += SW) {
-        var acc = 0.0;
-        if (cvec[at(VDINV, q)] != 0.0) {
-            let cq = unflatten_node(q);
-            for (var st = 0u; st < CST; st++) {
-                let nq = cq + unflatten(st, u32(CW)) - vec3<i32>(CR);
-                if (in_lattice(nq)) {
-                    let x = cvec[at(src, node_of(nq))];
-                    if (x != 0.0) {
-                        acc += m_entry(q, st) * x;
-                    }
+// (M src)_q on an active node (0 elsewhere).
+fn apply_row(q: u32, src: u32) -> f32 {
+    var acc = 0.0;
+    if (cvec[at(VDINV, q)] != 0.0) {
+        let cq = unflatten_node(q);
+        for (var st = 0u; st < CST; st++) {
+            let nq = cq + unflatten(st, u32(CW)) - vec3<i32>(CR);
+            if (in_lattice(nq)) {
+                let x = cvec[at(src, node_of(nq))];
+                if (x != 0.0) {
+                    acc += m_entry(q, st) * x;
                 }
             }
         }
-        cvec[at(dst, q)] = acc;
     }
-    storageBarrier();
+    return acc;
 }
 
-fn unflatten_node(q: u32) -> vec3<i32> {
-    return vec3<i32>(i32(q % g.c_nx), i32((q / g.c_nx) % g.c_ny), i32(q / (g.c_nx * g.c_ny)));
-}
-
-// Σ a_q b_q over the active nodes (the inactive entries are 0).
-fn dot_nodes(lid: u32, a: u32, b: u32) -> f32 {
-    var acc = 0.0;
-    for (var q = lid; q < n_nodes(); q += SW) {
-        acc += cvec[at(a, q)] * cvec[at(b, q)];
+// Writes the workgroup's sums of a and b as its partials (every thread calls it).
+fn write_partials(lid: u32, wid: u32, a: f32, b: f32) {
+    red[lid] = a;
+    red2[lid] = b;
+    for (var w = NW / 2u; w > 0u; w = w / 2u) {
+        workgroupBarrier();
+        if (lid < w) {
+            red[lid] += red[lid + w];
+            red2[lid] += red2[lid + w];
+        }
     }
-    return wsum(lid, acc);
+    if (lid == 0u) {
+        cvec[partial(0u, wid)] = red[0];
+        cvec[partial(1u, wid)] = red2[0];
+    }
 }
 
+// The totals of the two partial sums (fixed order), in thread 0.
+fn totals(lid: u32) -> vec2<f32> {
+    var a = 0.0;
+    var b = 0.0;
+    for (var w = lid; w < node_groups(); w += NW) {
+        a += cvec[partial(0u, w)];
+        b += cvec[partial(1u, w)];
+    }
+    red[lid] = a;
+    red2[lid] = b;
+    for (var w = NW / 2u; w > 0u; w = w / 2u) {
+        workgroupBarrier();
+        if (lid < w) {
+            red[lid] += red[lid + w];
+            red2[lid] += red2[lid + w];
+        }
+    }
+    return vec2<f32>(red[0], red2[0]);
+}
+
+// Ends the solve: no further node step runs.
+fn stop() {
+    cvec[scalar(S_DONE)] = 1.0;
+    args[9] = 0u;
+}
+
+// ---- prepare: one thread per node ----
+
+// Converts node q's row of M to f32, and sets its diagonal preconditioner, the right-hand
+// side r = r0 = b and the other vectors to 0 (inactive nodes: too little field weight, or no
+// diagonal, get 0); partials: b . b.
 @compute @workgroup_size(256)
-fn solve(@builtin(local_invocation_index) lid: u32) {
-    let nn = n_nodes();
-    let bscale = -u.rho0 / (u.dt * u.dt);
-    for (var q = lid; q < nn; q += SW) {
+fn prepare(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+           @builtin(workgroup_id) wid: vec3<u32>) {
+    let q = gid.x;
+    var bb = 0.0;
+    if (q < n_nodes()) {
         convert_row(q);
         let w = f32(atomicLoad(&cnode[q])) / WEIGHT_ONE;
         let d = m_entry(q, CCENTRE);
         let live = w >= g.c_min_weight && d != 0.0;
         let e = n_nodes() + 2u * q;
+        let bscale = -u.rho0 / (u.dt * u.dt);
         let b = select(0.0, join64(atomicLoad(&cnode[e]), atomicLoad(&cnode[e + 1u]), B_UNIT) * bscale, live);
         cvec[at(VDINV, q)] = select(0.0, 1.0 / d, live);
-        cvec[at(VR, q)] = b;
-        cvec[at(VR0, q)] = b;
-        for (var v = 0u; v < 10u; v++) {
-            if (v != VR && v != VR0) {
-                cvec[at(v, q)] = 0.0;
+        for (var v = 0u; v < 11u; v++) {
+            if (v != VDINV) {
+                cvec[at(v, q)] = select(0.0, b, v == VR || v == VR0);
             }
         }
+        bb = b * b;
     }
-    storageBarrier();
-    let bnorm = sqrt(dot_nodes(lid, VR, VR));
-    if (bnorm == 0.0) {
+    write_partials(lid, wid.x, bb, 0.0);
+}
+
+// ---- the scalar steps: one workgroup ----
+
+// The start: |b|, rho = (r0, r) = |b|^2 and beta for the first iteration; arms args[9..12].
+@compute @workgroup_size(256)
+fn bicg_start(@builtin(local_invocation_index) lid: u32) {
+    let t = totals(lid);
+    if (lid != 0u) {
         return;
     }
-    var best = 1.0;
-    var rho = 1.0;
-    var alpha = 1.0;
-    var omega = 1.0;
-    for (var it = 0u; it < g.c_max_iters; it++) {
-        let rho1 = dot_nodes(lid, VR0, VR);
-        if (rho1 == 0.0) {
-            break;
-        }
-        let beta = (rho1 / rho) * (alpha / omega);
-        rho = rho1;
-        for (var q = lid; q < nn; q += SW) {
-            let p = cvec[at(VR, q)] + beta * (cvec[at(VP, q)] - omega * cvec[at(VV, q)]);
-            cvec[at(VP, q)] = p;
-            cvec[at(VPH, q)] = cvec[at(VDINV, q)] * p;
-        }
-        storageBarrier();
-        apply(lid, VPH, VV);
-        let r0v = dot_nodes(lid, VR0, VV);
-        if (r0v == 0.0) {
-            break;
-        }
-        alpha = rho / r0v;
-        for (var q = lid; q < nn; q += SW) {
-            let sv = cvec[at(VR, q)] - alpha * cvec[at(VV, q)];
-            cvec[at(VS, q)] = sv;
-            cvec[at(VSH, q)] = cvec[at(VDINV, q)] * sv;
-        }
-        storageBarrier();
-        apply(lid, VSH, VT);
-        let tt = dot_nodes(lid, VT, VT);
-        let ts = dot_nodes(lid, VT, VS);
-        omega = select(0.0, ts / tt, tt > 0.0);
-        for (var q = lid; q < nn; q += SW) {
-            cvec[at(VX, q)] += alpha * cvec[at(VPH, q)] + omega * cvec[at(VSH, q)];
-            cvec[at(VR, q)] = cvec[at(VS, q)] - omega * cvec[at(VT, q)];
-        }
-        storageBarrier();
-        let rel = sqrt(dot_nodes(lid, VR, VR)) / bnorm;
-        if (rel < best) {
-            best = rel;
-            for (var q = lid; q < nn; q += SW) {
-                cvec[at(BEST, q)] = cvec[at(VX, q)];
-            }
-        }
-        // rel != rel: NaN
-        if (rel != rel || rel <= g.c_tol || omega == 0.0) {
-            break;
-        }
+    let bnorm = sqrt(t.x);
+    cvec[scalar(S_BNORM)] = bnorm;
+    cvec[scalar(S_RHO)] = t.x;
+    cvec[scalar(S_ALPHA)] = 1.0;
+    cvec[scalar(S_OMEGA)] = 1.0;
+    cvec[scalar(S_BETA)] = t.x;   // (rho1 / rho) (alpha / omega) with rho = alpha = omega = 1
+    cvec[scalar(S_BEST)] = 1.0;
+    cvec[scalar(S_IMPROVED)] = 0.0;
+    cvec[scalar(S_DONE)] = 0.0;
+    cvec[scalar(S_ITERS)] = 0.0;
+    args[9] = node_groups();
+    args[10] = 1u;
+    args[11] = 1u;
+    if (bnorm == 0.0) {
+        stop();
     }
-    if (best > g.c_accept) {
-        // no usable correction: the Jacobi iterations go on alone
-        for (var q = lid; q < nn; q += SW) {
-            cvec[at(BEST, q)] = 0.0;
-        }
+}
+
+// alpha = rho / (r0, v).
+@compute @workgroup_size(256)
+fn bicg_alpha(@builtin(local_invocation_index) lid: u32) {
+    let t = totals(lid);
+    if (lid != 0u || cvec[scalar(S_DONE)] != 0.0) {
+        return;
+    }
+    cvec[scalar(S_IMPROVED)] = 0.0;
+    if (t.x == 0.0) {
+        stop();
+        return;
+    }
+    cvec[scalar(S_ALPHA)] = cvec[scalar(S_RHO)] / t.x;
+}
+
+// omega = (t, s) / (t, t).
+@compute @workgroup_size(256)
+fn bicg_omega(@builtin(local_invocation_index) lid: u32) {
+    let t = totals(lid);
+    if (lid != 0u || cvec[scalar(S_DONE)] != 0.0) {
+        return;
+    }
+    cvec[scalar(S_OMEGA)] = select(0.0, t.y / t.x, t.x > 0.0);
+}
+
+// The residual |r| / |b| against the best so far and the tolerance; rho and beta for the next
+// iteration.
+@compute @workgroup_size(256)
+fn bicg_check(@builtin(local_invocation_index) lid: u32) {
+    let t = totals(lid);
+    if (lid != 0u || cvec[scalar(S_DONE)] != 0.0) {
+        return;
+    }
+    let rel = sqrt(t.x) / cvec[scalar(S_BNORM)];
+    cvec[scalar(S_ITERS)] += 1.0;
+    if (rel < cvec[scalar(S_BEST)]) {
+        cvec[scalar(S_BEST)] = rel;
+        cvec[scalar(S_IMPROVED)] = 1.0;
+    }
+    let rho1 = t.y;
+    let omega = cvec[scalar(S_OMEGA)];
+    cvec[scalar(S_BETA)] = (rho1 / cvec[scalar(S_RHO)]) * (cvec[scalar(S_ALPHA)] / omega);
+    cvec[scalar(S_RHO)] = rho1;
+    // rel != rel: NaN
+    if (rel != rel || rel <= g.c_tol || omega == 0.0 || rho1 == 0.0) {
+        stop();
+    }
+}
+
+// ---- the node steps: one thread per node, indirect ----
+
+// Keeps x if the last check improved on the best; p = r + beta (p - omega v), ph = Dinv p.
+@compute @workgroup_size(256)
+fn bicg_p(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let q = gid.x;
+    if (q >= n_nodes()) {
+        return;
+    }
+    if (cvec[scalar(S_IMPROVED)] != 0.0) {
+        cvec[at(BEST, q)] = cvec[at(VX, q)];
+    }
+    let beta = cvec[scalar(S_BETA)];
+    let omega = cvec[scalar(S_OMEGA)];
+    let p = cvec[at(VR, q)] + beta * (cvec[at(VP, q)] - omega * cvec[at(VV, q)]);
+    cvec[at(VP, q)] = p;
+    cvec[at(VPH, q)] = cvec[at(VDINV, q)] * p;
+}
+
+// v = M ph; partials: (r0, v).
+@compute @workgroup_size(256)
+fn bicg_v(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+          @builtin(workgroup_id) wid: vec3<u32>) {
+    let q = gid.x;
+    var r0v = 0.0;
+    if (q < n_nodes()) {
+        let v = apply_row(q, VPH);
+        cvec[at(VV, q)] = v;
+        r0v = cvec[at(VR0, q)] * v;
+    }
+    write_partials(lid, wid.x, r0v, 0.0);
+}
+
+// s = r - alpha v, sh = Dinv s.
+@compute @workgroup_size(256)
+fn bicg_s(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let q = gid.x;
+    if (q >= n_nodes()) {
+        return;
+    }
+    let sv = cvec[at(VR, q)] - cvec[scalar(S_ALPHA)] * cvec[at(VV, q)];
+    cvec[at(VS, q)] = sv;
+    cvec[at(VSH, q)] = cvec[at(VDINV, q)] * sv;
+}
+
+// t = M sh; partials: (t, t), (t, s).
+@compute @workgroup_size(256)
+fn bicg_t(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+          @builtin(workgroup_id) wid: vec3<u32>) {
+    let q = gid.x;
+    var tt = 0.0;
+    var ts = 0.0;
+    if (q < n_nodes()) {
+        let t = apply_row(q, VSH);
+        cvec[at(VT, q)] = t;
+        tt = t * t;
+        ts = t * cvec[at(VS, q)];
+    }
+    write_partials(lid, wid.x, tt, ts);
+}
+
+// x += alpha ph + omega sh, r = s - omega t; partials: (r, r), (r0, r).
+@compute @workgroup_size(256)
+fn bicg_x(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+          @builtin(workgroup_id) wid: vec3<u32>) {
+    let q = gid.x;
+    var rr = 0.0;
+    var r0r = 0.0;
+    if (q < n_nodes()) {
+        let omega = cvec[scalar(S_OMEGA)];
+        cvec[at(VX, q)] += cvec[scalar(S_ALPHA)] * cvec[at(VPH, q)] + omega * cvec[at(VSH, q)];
+        let r = cvec[at(VS, q)] - omega * cvec[at(VT, q)];
+        cvec[at(VR, q)] = r;
+        rr = r * r;
+        r0r = cvec[at(VR0, q)] * r;
+    }
+    write_partials(lid, wid.x, rr, r0r);
+}
+
+// The best iterate (kept if the last check improved on it), 0 if its relative residual is
+// above g.c_accept: the Jacobi iterations then go on alone.
+@compute @workgroup_size(256)
+fn bicg_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let q = gid.x;
+    if (q >= n_nodes()) {
+        return;
+    }
+    if (cvec[scalar(S_IMPROVED)] != 0.0) {
+        cvec[at(BEST, q)] = cvec[at(VX, q)];
+    }
+    if (cvec[scalar(S_BEST)] > g.c_accept) {
+        cvec[at(BEST, q)] = 0.0;
     }
 }
 

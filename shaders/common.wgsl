@@ -79,7 +79,6 @@ struct GpuParams {
     c_nx: u32,           // coarse lattice nodes along x (physics::Lattice)
     c_ny: u32,           // ... along y
     c_nz: u32,           // ... along z
-    c_max_iters: u32,    // coarse solve iteration cap (physics::COARSE_MAX_ITERS)
     c_spacing: f32,      // coarse node spacing (m)
     c_unit_m: f32,       // one unit of the coarse operator's fixed-point entries (layout::coarse_unit)
     c_min_weight: f32,   // smallest node weight of the coarse field (Lattice::min_weight)

@@ -6,7 +6,7 @@
 
 use crate::grid::Grid;
 use crate::uniforms::SimUniforms;
-use glam::{IVec3, Vec3};
+use glam::{IVec3, UVec3, Vec3};
 
 /// Tait exponent γ.
 pub const TAIT_GAMMA: f32 = 7.0;
@@ -53,6 +53,10 @@ pub const COARSE_STENCIL: usize =
 pub const COARSE_TOL: f64 = 1e-6;
 /// See [`COARSE_TOL`].
 pub const COARSE_MAX_ITERS: u32 = 500;
+/// The GPU's coarse solve: BiCGSTAB iterations recorded per correction (each a chain of
+/// dispatches that a converged solve turns into empty ones, `shaders/coarse.wgsl`). Its f32
+/// iterations stop at [`COARSE_TOL`] or at this cap, with the best iterate.
+pub const COARSE_GPU_ITERS: u32 = 32;
 /// The coarse field's nodes: those whose hat function holds at least this fraction of a bulk
 /// node's particle weight Σ_i φ_J(x_i) (the rest, nodes the field barely touches, are held at
 /// 0). With every node of nonzero diagonal, M had near-null modes at the field's edge: at
@@ -202,6 +206,20 @@ impl Lattice {
     /// Nodes in all.
     pub fn nodes(&self) -> usize {
         (self.dims.x * self.dims.y * self.dims.z) as usize
+    }
+
+    /// The lattice cells that hold grid `g`'s cells, for the GPU assembly's one workgroup per
+    /// lattice cell: with the lattice on the grid's origin and its spacing k whole cells, cell L
+    /// holds grid cells k L .. k L + k - 1 per axis, so ceil(dims / k) of them per axis
+    /// (`shaders/coarse.wgsl` assumes k = 2: [`COARSE_SPACING_H`] supports, one cell each).
+    pub fn cells_over(&self, g: &Grid) -> u32 {
+        let k = (self.spacing / g.cell).round() as u32;
+        debug_assert_eq!(
+            k, 2,
+            "coarse.wgsl's assembly takes two grid cells per lattice cell"
+        );
+        let c = (g.dims + UVec3::splat(k - 1)) / k;
+        c.x * c.y * c.z
     }
 
     /// The smallest node weight Σ_i φ_J(x_i) of the coarse field: [`COARSE_MIN_FILL`] of a

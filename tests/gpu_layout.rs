@@ -2,7 +2,7 @@
 //! `Pod` struct shared with WGSL has the WGSL's size and field offsets, and the stage table
 //! keeps each pipeline within 8 storage buffers with bindings that exist in its shader.
 
-use sph_fluid::gpu::layout::{Control, GpuObstacle, GpuParams, ScanParams};
+use sph_fluid::gpu::layout::{self, Control, GpuObstacle, GpuParams, ScanParams};
 use sph_fluid::gpu::stages::{self, Bind, TABLE};
 use sph_fluid::gpu::wgsl;
 use sph_fluid::uniforms::SimUniforms;
@@ -115,7 +115,6 @@ fn gpu_params_layout_matches_wgsl() {
             c_nx,
             c_ny,
             c_nz,
-            c_max_iters,
             c_spacing,
             c_unit_m,
             c_min_weight,
@@ -248,5 +247,21 @@ fn resource_bytes_match_the_wgsl_types() {
                 "{name}: `{res}` is {wgsl_bytes} bytes per element in WGSL"
             );
         }
+    }
+}
+
+/// The coarse solve's `cvec` tail as coarse.wgsl declares it: `gpu::layout`'s twins of its
+/// scalar count, the scalars the tests read and the node steps' workgroup.
+#[test]
+fn coarse_scalars_match_wgsl() {
+    let src = wgsl::file("coarse.wgsl").expect("coarse.wgsl");
+    for (name, value) in [
+        ("N_SCALARS", layout::COARSE_SCALARS),
+        ("S_BEST", layout::COARSE_S_BEST),
+        ("S_ITERS", layout::COARSE_S_ITERS),
+        ("NW", layout::COARSE_NODE_GROUP),
+    ] {
+        let decl = format!("const {name}: u32 = {value}u;");
+        assert!(src.contains(&decl), "coarse.wgsl does not declare `{decl}`");
     }
 }

@@ -13,7 +13,7 @@ use sph_fluid::backend::{Backend, BackendReport, Statics};
 use sph_fluid::cpu::common::{Ctx, Set};
 use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
-use sph_fluid::gpu::layout::Control;
+use sph_fluid::gpu::layout::{self, Control};
 use sph_fluid::gpu::stages::Pipe;
 use sph_fluid::params::LinearSolver;
 use sph_fluid::particles::Particles;
@@ -524,6 +524,22 @@ fn coarse_matches_cpu() {
         fx.gpu
             .run_pass(Pass::Coarse(solve), &fx.u, &SOLVE)
             .expect("GPU coarse pass");
+        // the f32 BiCGSTAB converged before its cap, to the CPU's f64 tolerance or near it
+        let nodes = physics::Lattice::of(&fx.statics.grid, fx.statics.grid.cell).nodes() as u64;
+        let cvec: Vec<f32> = fx
+            .gpu
+            .read("cvec", layout::coarse_vec_len(nodes) as usize)
+            .expect("GPU buffer I/O");
+        let scalar = |k: u64| cvec[(11 * nodes + k) as usize];
+        let (best, iters) = (
+            scalar(layout::COARSE_S_BEST),
+            scalar(layout::COARSE_S_ITERS),
+        );
+        println!("{tag}: BiCGSTAB {iters} iterations, relative residual {best:.2e}");
+        assert!(
+            best <= 1e-5 && iters < physics::COARSE_GPU_ITERS as f32,
+            "{tag}: the GPU coarse solve ended at {best:.2e} after {iters} iterations"
+        );
         let moved = pr.iter().filter(|x| **x != 0.0).count();
         assert!(
             moved > n / 4,
@@ -541,9 +557,10 @@ fn coarse_matches_cpu() {
     }
 }
 
-/// The tolerance of [`coarse_matches_cpu`]: the GPU's coarse solve runs in f32 to the same
-/// relative residual as the CPU's f64 one, on an operator summed in another order.
-const COARSE_REL_TOL: f64 = 1e-3;
+/// The tolerance of [`coarse_matches_cpu`]: the GPU's coarse solve runs in f32 to near the
+/// relative residual of the CPU's f64 one, on an operator summed in another order (5e-6 on
+/// lavapipe).
+const COARSE_REL_TOL: f64 = 1e-4;
 
 /// `chebyshev`: arming a solve, then combining an iteration (particles and walls) at an
 /// accelerated iteration, against `cpu::chebyshev`, for both solves.

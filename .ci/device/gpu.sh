@@ -5,6 +5,7 @@
 #   bash .ci/device/gpu.sh stress skip     # 200 stress cases (8 shards at once), both skip tables
 #   bash .ci/device/gpu.sh pareto node     # GPU pareto rows at a/dp 10, 20; a 15 s node run
 #   bash .ci/device/gpu.sh ab              # `scale` at 1M, this commit against .bench/sph_bench_base
+#   AB_SOLVERS=dfsph AB_LINEAR=twolevel AB_SIZES=100000,300000 bash .ci/device/gpu.sh ab
 #   bash .ci/device/gpu.sh hydro           # the resting tank on the GPU at H/dp = 24 and 48, 2 s
 #   bash .ci/device/gpu.sh dam             # the dam break on the GPU at a/dp = 40
 #   bash .ci/device/gpu.sh developed       # DFSPH and WCSPH at 100k and 1M, a dam break from 0.3 s
@@ -67,16 +68,20 @@ for part in "$@"; do
             > "$W/node_auto.log" 2>&1
         stamp "node rc=$?"; tail -n 5 "$W/node_auto.log" | tee -a "$L" ;;
     ab)
-        # the same scale rows from two binaries, alternated (a change that must not cost time)
-        for r in 1 2 3; do
+        # the same scale rows from two binaries, alternated (a change that must not cost time);
+        # AB_SIZES, AB_SOLVERS, AB_STEPS, AB_ROUNDS (defaults 1000000, wcsph dfsph, 30, 3) and
+        # AB_LINEAR (DFSPH's linear solver, e.g. twolevel) choose the rows
+        for r in $(seq "${AB_ROUNDS:-3}"); do
             for which in base new; do
                 bin=$B; [ "$which" = base ] && bin=.bench/sph_bench_base
                 # both from rest: a binary that knows --from would time a developed flow
                 from=""; $bin scale --help | grep -q -- --from && from="--from 0"
-                for solver in wcsph dfsph; do
-                    timeout "${AB_T:-60}" $bin scale --backend gpu --sizes 1000000 \
-                        --solver "$solver" --steps 30 $from --json \
+                for solver in ${AB_SOLVERS:-wcsph dfsph}; do
+                    timeout "${AB_T:-60}" $bin scale --backend gpu --sizes "${AB_SIZES:-1000000}" \
+                        --solver "$solver" --steps "${AB_STEPS:-30}" $from \
+                        ${AB_LINEAR:+--linear-solver $AB_LINEAR} --json \
                         >> "$W/ab_$which.jsonl" 2>> "$W/ab.err"
+                    stamp "ab $which $solver rc=$?"
                 done
             done
             stamp "ab round $r"

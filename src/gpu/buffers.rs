@@ -150,12 +150,13 @@ impl Buffers {
     pub fn grow_coarse(&mut self, ctx: &GpuContext, cap: u64, nodes: u64) -> GpuResult<()> {
         let max_bind = ctx.report.limits.max_storage_buffer_binding_size;
         // (name, elements): cnode holds the weights and the 64-bit restricted residual, cmat the
-        // 7³-point stencil of each node in 64-bit fixed point, cvec the solve's 11 vectors
+        // 7³-point stencil of each node in 64-bit fixed point, cvec the solve's vectors and
+        // scalars
         let sizes = [
             ("cres", cap),
             ("cnode", 3 * nodes),
             ("cmat", 2 * COARSE_STENCIL as u64 * nodes),
-            ("cvec", 11 * nodes),
+            ("cvec", super::layout::coarse_vec_len(nodes)),
         ];
         for (name, elems) in sizes {
             let bytes = elems.max(1) * elem_bytes(name);

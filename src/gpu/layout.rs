@@ -8,9 +8,8 @@ use crate::backend::SolveSettings;
 use crate::kernel::{Cohesion, CubicSpline, SeedKernels};
 use crate::physics::Lattice;
 use crate::physics::{
-    CHEBYSHEV_DELAY, COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_TOL, DENSITY_WARM_START,
-    DIVERGENCE_WARM_START, EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, alpha_eps,
-    c_visc, visc_eta2,
+    CHEBYSHEV_DELAY, COARSE_ACCEPT, COARSE_TOL, DENSITY_WARM_START, DIVERGENCE_WARM_START,
+    EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, alpha_eps, c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
 use crate::uniforms::SimUniforms;
@@ -78,8 +77,6 @@ pub struct GpuParams {
     pub c_ny: u32,
     /// Coarse lattice nodes along z.
     pub c_nz: u32,
-    /// Iteration cap of the coarse solve.
-    pub c_max_iters: u32,
     /// Coarse node spacing (m).
     pub c_spacing: f32,
     /// The value of one unit of the coarse operator's fixed-point entries ([`coarse_unit`]).
@@ -147,7 +144,6 @@ impl GpuParams {
             c_nx: lat.dims.x as u32,
             c_ny: lat.dims.y as u32,
             c_nz: lat.dims.z as u32,
-            c_max_iters: COARSE_MAX_ITERS,
             c_spacing: lat.spacing,
             c_unit_m: coarse_unit(u.mass, h),
             c_min_weight: lat.min_weight(h),
@@ -198,6 +194,22 @@ pub struct Control {
     pub meas_err: f32,
     /// Bits of the largest measured compression.
     pub meas_max_bits: u32,
+}
+
+/// The coarse solve's scalars at the start of `cvec`'s tail (`N_SCALARS` in coarse.wgsl),
+/// before two partial sums per node workgroup.
+pub const COARSE_SCALARS: u64 = 9;
+/// Of these, the best relative residual (`S_BEST`) and the iterations checked (`S_ITERS`).
+pub const COARSE_S_BEST: u64 = 5;
+/// See [`COARSE_S_BEST`].
+pub const COARSE_S_ITERS: u64 = 8;
+/// Threads per workgroup of the coarse solve's node steps (`NW` in coarse.wgsl).
+pub const COARSE_NODE_GROUP: u64 = 256;
+
+/// The length of `cvec` for `nodes` lattice nodes: the solve's 11 vectors, its scalars and the
+/// partial sums of its dot products.
+pub fn coarse_vec_len(nodes: u64) -> u64 {
+    11 * nodes + COARSE_SCALARS + 2 * nodes.div_ceil(COARSE_NODE_GROUP)
 }
 
 /// The size of [`Control`], what one step reads back (72 bytes).

@@ -118,8 +118,10 @@ pub struct GpuSolver {
     trace: Vec<(Pass, Stage)>,
     error: Option<GpuError>,
     obstacles: Vec<GpuObstacle>,
-    /// Nodes of the coarse lattice of the grid (`physics::Lattice`).
-    coarse_nodes: usize,
+    /// The coarse lattice of the grid (`physics::Lattice`).
+    lattice: crate::physics::Lattice,
+    /// Its cells that hold grid cells (`Lattice::cells_over`): the assembly's workgroups.
+    lattice_cells: u32,
 }
 
 impl std::fmt::Debug for GpuSolver {
@@ -224,6 +226,7 @@ impl GpuSolver {
             ctrl_slots.push(Readback { buf, rx: None });
         }
         let timer = PassTimer::new(&ctx, TIMED_PASSES)?;
+        let lattice = crate::physics::Lattice::of(&statics.grid, statics.grid.cell);
         let mut s = GpuSolver {
             ctx,
             pipes,
@@ -249,7 +252,8 @@ impl GpuSolver {
             trace: Vec::new(),
             error: None,
             obstacles,
-            coarse_nodes: crate::physics::Lattice::of(&statics.grid, statics.grid.cell).nodes(),
+            lattice,
+            lattice_cells: lattice.cells_over(&statics.grid),
         };
         s.upload_statics(statics)?;
         s.upload(p)?;

@@ -28,6 +28,8 @@ pub(super) enum Work {
 const ARGS_PARTICLES: u64 = 0;
 const ARGS_BOUNDARY: u64 = 12;
 const ARGS_REDUCE: u64 = 24;
+/// The coarse solve's node steps (set by `coarse.wgsl`'s scalar steps).
+const ARGS_COARSE: u64 = 36;
 
 /// The sizes of one step's dispatches.
 #[derive(Debug, Clone, Copy)]
@@ -238,8 +240,22 @@ impl GpuSolver {
                 };
                 self.dispatch(enc, residual, particles)?;
                 self.dispatch(enc, field, particles)?;
-                self.dispatch(enc, Pipe::CoarseAssemble, particles)?;
-                self.dispatch(enc, Pipe::CoarseSolve, Work::Groups(1))?;
+                self.dispatch(enc, Pipe::CoarseAssemble, Work::Groups(self.lattice_cells))?;
+                let nodes = self.lattice.nodes() as u32;
+                self.dispatch(enc, Pipe::CoarsePrepare, Work::Threads(nodes))?;
+                self.dispatch(enc, Pipe::CoarseStart, Work::Groups(1))?;
+                let each = Work::Indirect(ARGS_COARSE);
+                for _ in 0..crate::physics::COARSE_GPU_ITERS {
+                    self.dispatch(enc, Pipe::CoarseP, each)?;
+                    self.dispatch(enc, Pipe::CoarseV, each)?;
+                    self.dispatch(enc, Pipe::CoarseAlpha, Work::Groups(1))?;
+                    self.dispatch(enc, Pipe::CoarseS, each)?;
+                    self.dispatch(enc, Pipe::CoarseT, each)?;
+                    self.dispatch(enc, Pipe::CoarseOmega, Work::Groups(1))?;
+                    self.dispatch(enc, Pipe::CoarseX, each)?;
+                    self.dispatch(enc, Pipe::CoarseCheck, Work::Groups(1))?;
+                }
+                self.dispatch(enc, Pipe::CoarseFinish, Work::Threads(nodes))?;
                 self.dispatch(enc, prolong, particles)?;
             }
             Pass::ResetWalls => enc.clear_buffer(self.bufs.get("bapplied")?, 0, None),
@@ -339,7 +355,15 @@ impl GpuSolver {
         if self.bufs.has_coarse() {
             return Ok(());
         }
-        let nodes = self.coarse_nodes as u64;
+        let nodes = self.lattice.nodes() as u64;
+        // the solve's node steps index their nodes along x only
+        let groups = nodes.div_ceil(super::layout::COARSE_NODE_GROUP);
+        if groups > u64::from(self.pipes.max_groups_per_dim) {
+            return Err(GpuError::Capacity(format!(
+                "the coarse solve's {nodes} lattice nodes need {groups} workgroups along x, over the adapter's {}",
+                self.pipes.max_groups_per_dim
+            )));
+        }
         let cap = u64::from(self.sizes.capacity.max(1));
         self.bufs.grow_coarse(&self.ctx, cap, nodes)?;
         self.groups = super::bind_groups(&self.ctx, &self.pipes, &self.bufs, self.sizes.uslot)?;
