@@ -92,11 +92,18 @@ fn join64(lo: u32, hi: u32, unit: f32) -> f32 {
     return (f32(bitcast<i32>(hi)) * TWO32 + f32(lo)) * unit;
 }
 
-fn add_m(e: u32, v: f32) {
+// cmat: entry st of node q's row, stencil-major so that the solve's threads (one per node) read
+// consecutive words: its low word at m_lo(q, st), its high word n_nodes() words after it.
+fn m_lo(q: u32, st: u32) -> u32 {
+    return 2u * st * n_nodes() + q;
+}
+
+fn add_m(q: u32, st: u32, v: f32) {
     let p = split64(v, g.c_unit_m);
-    let old = atomicAdd(&cmat[2u * e], p.x);
+    let e = m_lo(q, st);
+    let old = atomicAdd(&cmat[e], p.x);
     let carry = select(0u, 1u, old + p.x < old);
-    atomicAdd(&cmat[2u * e + 1u], p.y + carry);
+    atomicAdd(&cmat[e + n_nodes()], p.y + carry);
 }
 
 fn add_b(node: u32, v: f32) {
@@ -199,23 +206,19 @@ fn block_entry(l: vec3<i32>) -> u32 {
     return u32(c.x + 4 * (c.y + 4 * c.z));
 }
 
-// Adds a row of the block at lo: the hat weights of x times v.
-fn add_hat(x: vec3<f32>, v: vec3<f32>, lo: vec3<i32>, gr: ptr<function, array<vec3<f32>, 64>>,
-           dr: ptr<function, array<vec3<f32>, 64>>) {
+// Adds the hat weights of x times v to a row of the block at lo.
+fn add_hat(x: vec3<f32>, v: vec3<f32>, lo: vec3<i32>, dr: ptr<function, array<vec3<f32>, 64>>) {
     let sp = lat_pos(x);
     let b = vec3<i32>(floor(sp));
     let f = sp - floor(sp);
     for (var k = 0u; k < 8u; k++) {
-        let a = block_entry(b + corner(k) - lo);
-        let w = hat_w(f, k);
-        (*gr)[a] -= v * w;
-        (*dr)[a] += v * w;
+        (*dr)[block_entry(b + corner(k) - lo)] += v * hat_w(f, k);
     }
 }
 
 // The wall particle b's pressure, extrapolated from the coarse field (wall_pressure's rule,
-// linearised), times gk, subtracted from gr.
-fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, gr: ptr<function, array<vec3<f32>, 64>>) {
+// linearised), times gk, added to wl.
+fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, wl: ptr<function, array<vec3<f32>, 64>>) {
     let x = bpos[b].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;
@@ -242,14 +245,15 @@ fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, gr: ptr<function, array<vec3<f
     }
     for (var l = 0u; l < 27u; l++) {
         if (cw[l] != 0.0) {
-            (*gr)[block_entry(wlo + unflatten(l, 3u) - lo)] -= gk * (cw[l] / sw);
+            (*wl)[block_entry(wlo + unflatten(l, 3u) - lo)] += gk * (cw[l] / sw);
         }
     }
 }
 
-// Particle i's rows over the block at lo.
-fn particle_rows(i: u32, lo: vec3<i32>, gr: ptr<function, array<vec3<f32>, 64>>,
-                 dr: ptr<function, array<vec3<f32>, 64>>) {
+// Particle i's rows over the block at lo: d (its divergence of the hat functions) and the
+// walls' part wl of its pressure gradient g = -(d + wl).
+fn particle_rows(i: u32, lo: vec3<i32>, dr: ptr<function, array<vec3<f32>, 64>>,
+                 wl: ptr<function, array<vec3<f32>, 64>>) {
     let x = pos[i].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;
@@ -259,16 +263,16 @@ fn particle_rows(i: u32, lo: vec3<i32>, gr: ptr<function, array<vec3<f32>, 64>>,
         let gm = cubic_grad(u, g, d, sqrt(r2)) * m;
         own += gm;
         if (j != i && cres[j].y > 0.5) {
-            add_hat(pos[j].xyz, gm, lo, gr, dr);
+            add_hat(pos[j].xyz, gm, lo, dr);
         }
     }
     neighbors!(boundary) {
         let gk = cubic_grad(u, g, d, sqrt(r2)) * q.w;
         own += gk;
-        add_wall(k, gk, lo, gr);
+        add_wall(k, gk, lo, wl);
     }
     if (cres[i].y > 0.5) {
-        add_hat(x, own, lo, gr, dr);
+        add_hat(x, own, lo, dr);
     }
 }
 
@@ -313,8 +317,8 @@ fn assemble(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wi
     let ea = lid / 64u;
     for (var chunk = 0u; chunk < total; chunk += AW) {
         // this thread's particle, if any
-        var gr: array<vec3<f32>, 64>;
         var dr: array<vec3<f32>, 64>;
+        var wl: array<vec3<f32>, 64>;
         var p = chunk + lid;
         if (p < total) {
             var run = 0u;
@@ -322,19 +326,21 @@ fn assemble(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wi
                 p -= span[4u + run];
                 run++;
             }
-            particle_rows(span[run] + p, lo, &gr, &dr);
+            particle_rows(span[run] + p, lo, &dr, &wl);
         }
         let here = min(total - chunk, AW);
         for (var bt = 0u; bt < here; bt += AB) {
             if (lid >= bt && lid < bt + AB) {
                 let o = (lid - bt) * 192u;
                 for (var a = 0u; a < 64u; a++) {
-                    rows_d[o + a] = dr[a].x;
-                    rows_d[o + 64u + a] = dr[a].y;
-                    rows_d[o + 128u + a] = dr[a].z;
-                    rows_g[o + a] = gr[a].x;
-                    rows_g[o + 64u + a] = gr[a].y;
-                    rows_g[o + 128u + a] = gr[a].z;
+                    let d = dr[a];
+                    let gv = -(d + wl[a]);
+                    rows_d[o + a] = d.x;
+                    rows_d[o + 64u + a] = d.y;
+                    rows_d[o + 128u + a] = d.z;
+                    rows_g[o + a] = gv.x;
+                    rows_g[o + 64u + a] = gv.y;
+                    rows_g[o + 128u + a] = gv.z;
                 }
             }
             workgroupBarrier();
@@ -362,7 +368,7 @@ fn assemble(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wi
         let na = lo + ua;
         if (in_lattice(na)) {
             let o = ub - ua + vec3<i32>(CR);
-            add_m(node_of(na) * CST + u32(o.x + CW * (o.y + CW * o.z)), acc[k]);
+            add_m(node_of(na), u32(o.x + CW * (o.y + CW * o.z)), acc[k]);
         }
     }
 }
@@ -416,14 +422,14 @@ fn unflatten_node(q: u32) -> vec3<i32> {
 
 // Entry st of row q, once `prepare` has converted the row to f32 in place (its low word).
 fn m_entry(q: u32, st: u32) -> f32 {
-    return bitcast<f32>(atomicLoad(&cmat[2u * (q * CST + st)]));
+    return bitcast<f32>(atomicLoad(&cmat[m_lo(q, st)]));
 }
 
 // Converts row q from the assembly's fixed point to f32, in its low words.
 fn convert_row(q: u32) {
     for (var st = 0u; st < CST; st++) {
-        let e = 2u * (q * CST + st);
-        let v = join64(atomicLoad(&cmat[e]), atomicLoad(&cmat[e + 1u]), g.c_unit_m);
+        let e = m_lo(q, st);
+        let v = join64(atomicLoad(&cmat[e]), atomicLoad(&cmat[e + n_nodes()]), g.c_unit_m);
         atomicStore(&cmat[e], bitcast<u32>(v));
     }
 }
@@ -431,15 +437,19 @@ fn convert_row(q: u32) {
 // (M src)_q on an active node (0 elsewhere).
 fn apply_row(q: u32, src: u32) -> f32 {
     var acc = 0.0;
-    if (cvec[at(VDINV, q)] != 0.0) {
-        let cq = unflatten_node(q);
-        for (var st = 0u; st < CST; st++) {
-            let nq = cq + unflatten(st, u32(CW)) - vec3<i32>(CR);
-            if (in_lattice(nq)) {
-                let x = cvec[at(src, node_of(nq))];
-                if (x != 0.0) {
-                    acc += m_entry(q, st) * x;
-                }
+    if (cvec[at(VDINV, q)] == 0.0) {
+        return acc;
+    }
+    let cq = unflatten_node(q);
+    let lo = max(cq - vec3<i32>(CR), vec3<i32>(0));
+    let hi = min(cq + vec3<i32>(CR), lat_dims() - vec3<i32>(1));
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            // entry x of this row of the stencil, and node x of this row of the lattice
+            let row = CW * ((y - cq.y + CR) + CW * (z - cq.z + CR)) - cq.x + CR;
+            let first = i32(g.c_nx) * (y + i32(g.c_ny) * z);
+            for (var x = lo.x; x <= hi.x; x++) {
+                acc += m_entry(q, u32(row + x)) * cvec[at(src, u32(first + x))];
             }
         }
     }
