@@ -9,13 +9,14 @@
 //   residual_density | residual_divergence: cres = (r / rho0 | r dt / rho0, interior);
 //   field_kappa | field_kappa_v: the complementarity with kappa, cres = (res, inside); node
 //     weights and the restricted residual into cnode;
+//   wall_field: each wall particle's weights of the coarse field into cwall;
 //   assemble: M into cmat, one workgroup per lattice cell;
 //   prepare: M in f32, the preconditioner and the right-hand side, one thread per node;
 //   solve: BiCGSTAB on the active nodes, the best iterate (0 if its relative residual is above
 //     g.c_accept) into cvec[BEST];
 //   prolong_kappa | prolong_kappa_v: kappa += rho P x, projected at 0; s.z = the change / rho.
-// Reads: u, g, pos, cell_start, bpos, bstart, vel, s, nbr, warm. Writes: cres, cnode, cmat,
-// cvec, warm, s.z.
+// Reads: u, g, pos, cell_start, bpos, bstart, vel, s, nbr, warm. Writes: cres, cnode, cwall,
+// cmat, cvec, args[9..12], warm, s.z.
 
 const CR: i32 = 3;             // a node couples to the 7 x 7 x 7 around it (physics::COARSE_REACH)
 const CW: i32 = 7;
@@ -216,9 +217,19 @@ fn add_hat(x: vec3<f32>, v: vec3<f32>, lo: vec3<i32>, dr: ptr<function, array<ve
     }
 }
 
-// The wall particle b's pressure, extrapolated from the coarse field (wall_pressure's rule,
-// linearised), times gk, added to wl.
-fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, wl: ptr<function, array<vec3<f32>, 64>>) {
+// ---- wall_field: each wall particle's weights of the coarse field, once per correction ----
+
+// Wall particle b's pressure, extrapolated from the coarse field (wall_pressure's rule,
+// linearised), is Σ_l cwall[27 b + l] y_{wlo + l} over the 3 x 3 x 3 nodes from
+// wlo = lat_floor(x_b - h): the Shepard weights of its field neighbours times their hat weights.
+// Stored once per wall particle, so the assembly reads 27 numbers per wall neighbour instead of
+// running the wall particle's neighbour loop again for every fluid particle beside it.
+@compute @workgroup_size(256)
+fn wall_field(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let b = thread_index(gid, nwg);
+    if (b >= u.n_boundary) {
+        return;
+    }
     let x = bpos[b].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;
@@ -240,12 +251,19 @@ fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, wl: ptr<function, array<vec3<f
             }
         }
     }
-    if (sw <= 0.0) {
-        return;
-    }
+    let inv = select(0.0, 1.0 / sw, sw > 0.0);
     for (var l = 0u; l < 27u; l++) {
-        if (cw[l] != 0.0) {
-            (*wl)[block_entry(wlo + unflatten(l, 3u) - lo)] += gk * (cw[l] / sw);
+        cwall[27u * b + l] = cw[l] * inv;
+    }
+}
+
+// Adds wall particle b's pressure (cwall) times gk to wl.
+fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, wl: ptr<function, array<vec3<f32>, 64>>) {
+    let wlo = lat_floor(bpos[b].xyz - vec3<f32>(u.h));
+    for (var l = 0u; l < 27u; l++) {
+        let cw = cwall[27u * b + l];
+        if (cw != 0.0) {
+            (*wl)[block_entry(wlo + unflatten(l, 3u) - lo)] += gk * cw;
         }
     }
 }
@@ -384,8 +402,10 @@ fn assemble(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wi
 // readback: bicg_finish takes the best iterate.
 
 const NW: u32 = 256u;   // the node and scalar steps' workgroup (layout::COARSE_NODE_GROUP)
+const NL: u32 = 4u;     // threads per node of the node steps (layout::COARSE_NODE_LANES)
 var<workgroup> red: array<f32, 256>;
 var<workgroup> red2: array<f32, 256>;
+var<workgroup> lanes: array<f32, 256>;
 
 // cvec's tail after the 11 vectors: the scalars, then two partial sums per node workgroup
 const S_BNORM: u32 = 0u;
@@ -408,7 +428,7 @@ fn scalar(k: u32) -> u32 {
 }
 
 fn node_groups() -> u32 {
-    return (n_nodes() + NW - 1u) / NW;
+    return (n_nodes() * NL + NW - 1u) / NW;
 }
 
 // Partial sum k (0 or 1) of node workgroup w.
@@ -434,23 +454,40 @@ fn convert_row(q: u32) {
     }
 }
 
-// (M src)_q on an active node (0 elsewhere).
-fn apply_row(q: u32, src: u32) -> f32 {
+// Lane `lane`'s part of (M src)_q on an active node (0 elsewhere): the stencil's x-rows
+// (y, z) whose index is lane modulo NL.
+fn apply_part(q: u32, lane: u32, src: u32) -> f32 {
     var acc = 0.0;
-    if (cvec[at(VDINV, q)] == 0.0) {
+    if (q >= n_nodes() || cvec[at(VDINV, q)] == 0.0) {
         return acc;
     }
     let cq = unflatten_node(q);
-    let lo = max(cq - vec3<i32>(CR), vec3<i32>(0));
-    let hi = min(cq + vec3<i32>(CR), lat_dims() - vec3<i32>(1));
-    for (var z = lo.z; z <= hi.z; z++) {
-        for (var y = lo.y; y <= hi.y; y++) {
-            // entry x of this row of the stencil, and node x of this row of the lattice
-            let row = CW * ((y - cq.y + CR) + CW * (z - cq.z + CR)) - cq.x + CR;
-            let first = i32(g.c_nx) * (y + i32(g.c_ny) * z);
-            for (var x = lo.x; x <= hi.x; x++) {
-                acc += m_entry(q, u32(row + x)) * cvec[at(src, u32(first + x))];
-            }
+    let lo = max(cq.x - CR, 0);
+    let hi = min(cq.x + CR, i32(g.c_nx) - 1);
+    for (var r = lane; r < u32(CW * CW); r += NL) {
+        let y = cq.y + i32(r % u32(CW)) - CR;
+        let z = cq.z + i32(r / u32(CW)) - CR;
+        if (y < 0 || z < 0 || y >= i32(g.c_ny) || z >= i32(g.c_nz)) {
+            continue;
+        }
+        // entry x of this row of the stencil, and node x of this row of the lattice
+        let row = CW * i32(r) - cq.x + CR;
+        let first = i32(g.c_nx) * (y + i32(g.c_ny) * z);
+        for (var x = lo; x <= hi; x++) {
+            acc += m_entry(q, u32(row + x)) * cvec[at(src, u32(first + x))];
+        }
+    }
+    return acc;
+}
+
+// (M src)_q in lane 0 of node q's threads (every thread calls it).
+fn apply_row(lid: u32, q: u32, lane: u32, src: u32) -> f32 {
+    lanes[lid] = apply_part(q, lane, src);
+    workgroupBarrier();
+    var acc = 0.0;
+    if (lane == 0u) {
+        for (var k = 0u; k < NL; k++) {
+            acc += lanes[lid + k];
         }
     }
     return acc;
@@ -499,7 +536,7 @@ fn stop() {
     args[9] = 0u;
 }
 
-// ---- prepare: one thread per node ----
+// ---- prepare: node q = gid.x / NL, its lane 0 ----
 
 // Converts node q's row of M to f32, and sets its diagonal preconditioner, the right-hand
 // side r = r0 = b and the other vectors to 0 (inactive nodes: too little field weight, or no
@@ -507,9 +544,9 @@ fn stop() {
 @compute @workgroup_size(256)
 fn prepare(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
            @builtin(workgroup_id) wid: vec3<u32>) {
-    let q = gid.x;
+    let q = gid.x / NL;
     var bb = 0.0;
-    if (q < n_nodes()) {
+    if (q < n_nodes() && gid.x % NL == 0u) {
         convert_row(q);
         let w = f32(atomicLoad(&cnode[q])) / WEIGHT_ONE;
         let d = m_entry(q, CCENTRE);
@@ -604,13 +641,14 @@ fn bicg_check(@builtin(local_invocation_index) lid: u32) {
     }
 }
 
-// ---- the node steps: one thread per node, indirect ----
+// ---- the node steps: NL threads per node (node gid.x / NL), indirect ----
+// The vector updates run in lane 0; the products split each row over the lanes.
 
 // Keeps x if the last check improved on the best; p = r + beta (p - omega v), ph = Dinv p.
 @compute @workgroup_size(256)
 fn bicg_p(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let q = gid.x;
-    if (q >= n_nodes()) {
+    let q = gid.x / NL;
+    if (q >= n_nodes() || gid.x % NL != 0u) {
         return;
     }
     if (cvec[scalar(S_IMPROVED)] != 0.0) {
@@ -627,10 +665,11 @@ fn bicg_p(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(256)
 fn bicg_v(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(workgroup_id) wid: vec3<u32>) {
-    let q = gid.x;
+    let q = gid.x / NL;
+    let lane = gid.x % NL;
+    let v = apply_row(lid, q, lane, VPH);
     var r0v = 0.0;
-    if (q < n_nodes()) {
-        let v = apply_row(q, VPH);
+    if (q < n_nodes() && lane == 0u) {
         cvec[at(VV, q)] = v;
         r0v = cvec[at(VR0, q)] * v;
     }
@@ -640,8 +679,8 @@ fn bicg_v(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
 // s = r - alpha v, sh = Dinv s.
 @compute @workgroup_size(256)
 fn bicg_s(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let q = gid.x;
-    if (q >= n_nodes()) {
+    let q = gid.x / NL;
+    if (q >= n_nodes() || gid.x % NL != 0u) {
         return;
     }
     let sv = cvec[at(VR, q)] - cvec[scalar(S_ALPHA)] * cvec[at(VV, q)];
@@ -653,11 +692,12 @@ fn bicg_s(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(256)
 fn bicg_t(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(workgroup_id) wid: vec3<u32>) {
-    let q = gid.x;
+    let q = gid.x / NL;
+    let lane = gid.x % NL;
+    let t = apply_row(lid, q, lane, VSH);
     var tt = 0.0;
     var ts = 0.0;
-    if (q < n_nodes()) {
-        let t = apply_row(q, VSH);
+    if (q < n_nodes() && lane == 0u) {
         cvec[at(VT, q)] = t;
         tt = t * t;
         ts = t * cvec[at(VS, q)];
@@ -669,10 +709,10 @@ fn bicg_t(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
 @compute @workgroup_size(256)
 fn bicg_x(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(workgroup_id) wid: vec3<u32>) {
-    let q = gid.x;
+    let q = gid.x / NL;
     var rr = 0.0;
     var r0r = 0.0;
-    if (q < n_nodes()) {
+    if (q < n_nodes() && gid.x % NL == 0u) {
         let omega = cvec[scalar(S_OMEGA)];
         cvec[at(VX, q)] += cvec[scalar(S_ALPHA)] * cvec[at(VPH, q)] + omega * cvec[at(VSH, q)];
         let r = cvec[at(VS, q)] - omega * cvec[at(VT, q)];
@@ -687,8 +727,8 @@ fn bicg_x(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
 // above g.c_accept: the Jacobi iterations then go on alone.
 @compute @workgroup_size(256)
 fn bicg_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let q = gid.x;
-    if (q >= n_nodes()) {
+    let q = gid.x / NL;
+    if (q >= n_nodes() || gid.x % NL != 0u) {
         return;
     }
     if (cvec[scalar(S_IMPROVED)] != 0.0) {

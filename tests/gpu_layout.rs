@@ -260,6 +260,7 @@ fn coarse_scalars_match_wgsl() {
         ("S_BEST", layout::COARSE_S_BEST),
         ("S_ITERS", layout::COARSE_S_ITERS),
         ("NW", layout::COARSE_NODE_GROUP),
+        ("NL", layout::COARSE_NODE_LANES),
     ] {
         let decl = format!("const {name}: u32 = {value}u;");
         assert!(src.contains(&decl), "coarse.wgsl does not declare `{decl}`");

@@ -102,7 +102,7 @@ impl Buffers {
         let nc = u64::from(s.cells) + 1;
         let cand = u64::from(s.candidates.max(1));
         // (name, elements, usage); sinks and candidates are two vec4 each
-        let singles: [(&'static str, u64, wgpu::BufferUsages); 18] = [
+        let singles: [(&'static str, u64, wgpu::BufferUsages); 19] = [
             ("cell_start", nc, STORAGE),
             ("bpos", nb, STORAGE),
             ("bstart", nc, STORAGE),
@@ -122,6 +122,7 @@ impl Buffers {
             ("cnode", 1, STORAGE),
             ("cmat", 1, STORAGE),
             ("cvec", 1, STORAGE),
+            ("cwall", 1, STORAGE),
         ];
         for (name, elems, usage) in singles {
             let bytes = elems * elem_bytes(name);
@@ -145,18 +146,26 @@ impl Buffers {
         Ok(b)
     }
 
-    /// Sizes the buffers of the coarse correction for `cap` particles and `nodes` lattice
-    /// nodes (the bind groups that hold the old ones must be made again).
-    pub fn grow_coarse(&mut self, ctx: &GpuContext, cap: u64, nodes: u64) -> GpuResult<()> {
+    /// Sizes the buffers of the coarse correction for `cap` particles, `walls` boundary
+    /// particles and `nodes` lattice nodes (the bind groups that hold the old ones must be made
+    /// again).
+    pub fn grow_coarse(
+        &mut self,
+        ctx: &GpuContext,
+        cap: u64,
+        walls: u64,
+        nodes: u64,
+    ) -> GpuResult<()> {
         let max_bind = ctx.report.limits.max_storage_buffer_binding_size;
         // (name, elements): cnode holds the weights and the 64-bit restricted residual, cmat the
         // 7³-point stencil of each node in 64-bit fixed point, cvec the solve's vectors and
-        // scalars
+        // scalars, cwall each wall particle's 3³ node weights
         let sizes = [
             ("cres", cap),
             ("cnode", 3 * nodes),
             ("cmat", 2 * COARSE_STENCIL as u64 * nodes),
             ("cvec", super::layout::coarse_vec_len(nodes)),
+            ("cwall", 27 * walls),
         ];
         for (name, elems) in sizes {
             let bytes = elems.max(1) * elem_bytes(name);

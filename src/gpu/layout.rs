@@ -205,11 +205,19 @@ pub const COARSE_S_BEST: u64 = 5;
 pub const COARSE_S_ITERS: u64 = 8;
 /// Threads per workgroup of the coarse solve's node steps (`NW` in coarse.wgsl).
 pub const COARSE_NODE_GROUP: u64 = 256;
+/// Threads per node of the coarse solve's node steps (`NL` in coarse.wgsl): the operator
+/// products split a node's 49 stencil rows over them.
+pub const COARSE_NODE_LANES: u64 = 4;
+
+/// The workgroups of the coarse solve's node steps for `nodes` lattice nodes.
+pub fn coarse_node_groups(nodes: u64) -> u64 {
+    (nodes * COARSE_NODE_LANES).div_ceil(COARSE_NODE_GROUP)
+}
 
 /// The length of `cvec` for `nodes` lattice nodes: the solve's 11 vectors, its scalars and the
 /// partial sums of its dot products.
 pub fn coarse_vec_len(nodes: u64) -> u64 {
-    11 * nodes + COARSE_SCALARS + 2 * nodes.div_ceil(COARSE_NODE_GROUP)
+    11 * nodes + COARSE_SCALARS + 2 * coarse_node_groups(nodes)
 }
 
 /// The size of [`Control`], what one step reads back (72 bytes).

@@ -240,9 +240,10 @@ impl GpuSolver {
                 };
                 self.dispatch(enc, residual, particles)?;
                 self.dispatch(enc, field, particles)?;
+                self.dispatch(enc, Pipe::CoarseWallField, Work::Threads(z.nb))?;
                 self.dispatch(enc, Pipe::CoarseAssemble, Work::Groups(self.lattice_cells))?;
-                let nodes = self.lattice.nodes() as u32;
-                self.dispatch(enc, Pipe::CoarsePrepare, Work::Threads(nodes))?;
+                let threads = self.lattice.nodes() as u32 * super::layout::COARSE_NODE_LANES as u32;
+                self.dispatch(enc, Pipe::CoarsePrepare, Work::Threads(threads))?;
                 self.dispatch(enc, Pipe::CoarseStart, Work::Groups(1))?;
                 let each = Work::Indirect(ARGS_COARSE);
                 for _ in 0..crate::physics::COARSE_GPU_ITERS {
@@ -255,7 +256,7 @@ impl GpuSolver {
                     self.dispatch(enc, Pipe::CoarseX, each)?;
                     self.dispatch(enc, Pipe::CoarseCheck, Work::Groups(1))?;
                 }
-                self.dispatch(enc, Pipe::CoarseFinish, Work::Threads(nodes))?;
+                self.dispatch(enc, Pipe::CoarseFinish, Work::Threads(threads))?;
                 self.dispatch(enc, prolong, particles)?;
             }
             Pass::ResetWalls => enc.clear_buffer(self.bufs.get("bapplied")?, 0, None),
@@ -357,7 +358,7 @@ impl GpuSolver {
         }
         let nodes = self.lattice.nodes() as u64;
         // the solve's node steps index their nodes along x only
-        let groups = nodes.div_ceil(super::layout::COARSE_NODE_GROUP);
+        let groups = super::layout::coarse_node_groups(nodes);
         if groups > u64::from(self.pipes.max_groups_per_dim) {
             return Err(GpuError::Capacity(format!(
                 "the coarse solve's {nodes} lattice nodes need {groups} workgroups along x, over the adapter's {}",
@@ -365,7 +366,8 @@ impl GpuSolver {
             )));
         }
         let cap = u64::from(self.sizes.capacity.max(1));
-        self.bufs.grow_coarse(&self.ctx, cap, nodes)?;
+        let walls = u64::from(self.sizes.boundary);
+        self.bufs.grow_coarse(&self.ctx, cap, walls, nodes)?;
         self.groups = super::bind_groups(&self.ctx, &self.pipes, &self.bufs, self.sizes.uslot)?;
         Ok(())
     }

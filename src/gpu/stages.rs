@@ -102,8 +102,10 @@ pipes! {
         [0 U "u", 1 U "g", 2 R "pos", 9 W "warm", 10 W "cres", 11 W "cnode"]),
     row!(CoarseFieldKappaV, Coarse, "coarse.wgsl", "field_kappa_v", 256,
         [0 U "u", 1 U "g", 2 R "pos", 9 W "warm", 10 W "cres", 11 W "cnode"]),
+    row!(CoarseWallField, Coarse, "coarse.wgsl", "wall_field", 256,
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 7 W "s", 10 W "cres", 15 W "cwall"]),
     row!(CoarseAssemble, Coarse, "coarse.wgsl", "assemble", 128,
-        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 7 W "s", 10 W "cres", 12 W "cmat"]),
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "bpos", 5 R "bstart", 7 W "s", 10 W "cres", 12 W "cmat", 15 W "cwall"]),
     row!(CoarsePrepare, Coarse, "coarse.wgsl", "prepare", 256,
         [0 U "u", 1 U "g", 11 W "cnode", 12 W "cmat", 13 W "cvec"]),
     row!(CoarseStart, Coarse, "coarse.wgsl", "bicg_start", 256,
@@ -245,6 +247,7 @@ pub const RESOURCES: &[Resource] = &[
     res("cnode", "cnode", U32S, 4),
     res("cmat", "cmat", U32S, 4),
     res("cvec", "cvec", F32S, 4),
+    res("cwall", "cwall", F32S, 4),
     // solver control
     res("partials", "partials", F32S, 4),
     res(
