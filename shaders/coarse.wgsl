@@ -186,17 +186,21 @@ particle!(field_kappa_v) {
 // The lattice and the grid share their origin and the spacing is two cells
 // (physics::COARSE_SPACING_H supports, a cell being one), so the particles of lattice cell L
 // are those of grid cells 2L + {0, 1}^3, and every one of them touches only the 4 x 4 x 4 node
-// block from L - 1. Each thread builds its particle's rows over the block (d: its divergence
-// of the hat functions, g: their pressure gradient at it), AB particles at a time put theirs in
-// workgroup memory, and thread t sums the entries (a, b) = (t / 64 + 2 k, t % 64), k < 32, over
-// them. The cell then adds each entry of its block once, instead of every particle adding its
-// own outer product.
+// block from L - 1. AB particles at a time, AT threads each share a particle's neighbours and
+// add their parts of its rows over the block into workgroup memory: d, its divergence of the hat
+// functions, and wl, the walls' part of their pressure gradient g = -(d + wl). The rows are
+// 32-bit fixed point there (g.c_unit_r, integer atomics: WGSL has no float atomics), so no
+// thread keeps a row of its own. Thread t then sums the entries (a, b) = (t / 64 + 2 k, t % 64),
+// k < AE, over the AB particles, and after the last batch the cell adds each nonzero entry of
+// its block once (64-bit atomics into cmat).
 
 const AW: u32 = 128u;  // the workgroup of `assemble` (its row in gpu::stages)
-const AB: u32 = 8u;    // particles whose rows are in workgroup memory at once
+const AB: u32 = 8u;    // particles whose rows are built at once
+const AT: u32 = 16u;   // threads per particle: AW / AB
 const AE: u32 = 32u;   // block entries per thread: 64 * 64 / AW
-var<workgroup> rows_d: array<f32, 1536>;  // [slot][axis][node]: (p * 3 + axis) * 64 + a
-var<workgroup> rows_g: array<f32, 1536>;
+var<workgroup> rows_d: array<atomic<i32>, 1536>;  // [slot][axis][node]: (p * 3 + axis) * 64 + a
+var<workgroup> rows_w: array<atomic<i32>, 1536>;
+var<workgroup> owns: array<vec3<f32>, 128>;       // each thread's part of its particle's Σ ∇W
 var<workgroup> span: array<u32, 9>;       // the cell's 4 runs of particles: first[4], len[4], total
 
 // Node a of the block at lo (4 x 4 x 4, x fastest) for lattice coordinates l; a coordinate a
@@ -207,13 +211,32 @@ fn block_entry(l: vec3<i32>) -> u32 {
     return u32(c.x + 4 * (c.y + 4 * c.z));
 }
 
-// Adds the hat weights of x times v to a row of the block at lo.
-fn add_hat(x: vec3<f32>, v: vec3<f32>, lo: vec3<i32>, dr: ptr<function, array<vec3<f32>, 64>>) {
+fn row_units(v: f32) -> i32 {
+    return i32(round(v / g.c_unit_r));
+}
+
+// Adds v to entry a of slot p's row d.
+fn add_d(p: u32, a: u32, v: vec3<f32>) {
+    let o = p * 192u + a;
+    atomicAdd(&rows_d[o], row_units(v.x));
+    atomicAdd(&rows_d[o + 64u], row_units(v.y));
+    atomicAdd(&rows_d[o + 128u], row_units(v.z));
+}
+
+fn add_w(p: u32, a: u32, v: vec3<f32>) {
+    let o = p * 192u + a;
+    atomicAdd(&rows_w[o], row_units(v.x));
+    atomicAdd(&rows_w[o + 64u], row_units(v.y));
+    atomicAdd(&rows_w[o + 128u], row_units(v.z));
+}
+
+// Adds the hat weights of x times v to slot p's row d (block at lo).
+fn add_hat(p: u32, x: vec3<f32>, v: vec3<f32>, lo: vec3<i32>) {
     let sp = lat_pos(x);
     let b = vec3<i32>(floor(sp));
     let f = sp - floor(sp);
     for (var k = 0u; k < 8u; k++) {
-        (*dr)[block_entry(b + corner(k) - lo)] += v * hat_w(f, k);
+        add_d(p, block_entry(b + corner(k) - lo), v * hat_w(f, k));
     }
 }
 
@@ -257,46 +280,54 @@ fn wall_field(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     }
 }
 
-// Adds wall particle b's pressure (cwall) times gk to wl.
-fn add_wall(b: u32, gk: vec3<f32>, lo: vec3<i32>, wl: ptr<function, array<vec3<f32>, 64>>) {
+// Adds wall particle b's pressure (cwall) times gk to slot p's row wl (block at lo).
+fn add_wall(p: u32, b: u32, gk: vec3<f32>, lo: vec3<i32>) {
     let wlo = lat_floor(bpos[b].xyz - vec3<f32>(u.h));
     for (var l = 0u; l < 27u; l++) {
         let cw = cwall[27u * b + l];
         if (cw != 0.0) {
-            (*wl)[block_entry(wlo + unflatten(l, 3u) - lo)] += gk * cw;
+            add_w(p, block_entry(wlo + unflatten(l, 3u) - lo), gk * cw);
         }
     }
 }
 
-// Particle i's rows over the block at lo: d (its divergence of the hat functions) and the
-// walls' part wl of its pressure gradient g = -(d + wl).
-fn particle_rows(i: u32, lo: vec3<i32>, dr: ptr<function, array<vec3<f32>, 64>>,
-                 wl: ptr<function, array<vec3<f32>, 64>>) {
+// Thread `sub` of particle i's AT threads: its share of i's neighbours added to slot p's rows,
+// and its part of i's Σ m ∇W + Σ Ψ ∇W (returned).
+fn particle_part(p: u32, sub: u32, i: u32, lo: vec3<i32>) -> vec3<f32> {
     let x = pos[i].xyz;
     let c = cell_coord(u, x);
     let h2 = u.h * u.h;
     let m = u.mass;
     var own = vec3<f32>(0.0);
-    neighbors!(fluid) {
+    neighbors!(fluid; sub, AT) {
         let gm = cubic_grad(u, g, d, sqrt(r2)) * m;
         own += gm;
         if (j != i && cres[j].y > 0.5) {
-            add_hat(pos[j].xyz, gm, lo, dr);
+            add_hat(p, pos[j].xyz, gm, lo);
         }
     }
-    neighbors!(boundary) {
+    neighbors!(boundary; sub, AT) {
         let gk = cubic_grad(u, g, d, sqrt(r2)) * q.w;
         own += gk;
-        add_wall(k, gk, lo, wl);
+        add_wall(p, k, gk, lo);
     }
-    if (cres[i].y > 0.5) {
-        add_hat(x, own, lo, dr);
-    }
+    return own;
 }
 
 // The lattice cells the grid's cells fall in, per axis.
 fn lattice_cells() -> vec3<u32> {
     return (vec3<u32>(u.nx, u.ny, u.nz) + vec3<u32>(1u)) / 2u;
+}
+
+// Particle k of the cell's runs (k < span[8]).
+fn cell_particle(k: u32) -> u32 {
+    var p = k;
+    var run = 0u;
+    while (p >= span[4u + run]) {
+        p -= span[4u + run];
+        run++;
+    }
+    return span[run] + p;
 }
 
 @compute @workgroup_size(128)
@@ -333,60 +364,63 @@ fn assemble(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wi
     var acc: array<f32, 32>;
     let eb = lid % 64u;
     let ea = lid / 64u;
-    for (var chunk = 0u; chunk < total; chunk += AW) {
-        // this thread's particle, if any
-        var dr: array<vec3<f32>, 64>;
-        var wl: array<vec3<f32>, 64>;
-        var p = chunk + lid;
-        if (p < total) {
-            var run = 0u;
-            while (p >= span[4u + run]) {
-                p -= span[4u + run];
-                run++;
-            }
-            particle_rows(span[run] + p, lo, &dr, &wl);
+    let p = lid / AT;
+    let sub = lid % AT;
+    for (var bt = 0u; bt < total; bt += AB) {
+        for (var e = lid; e < AB * 192u; e += AW) {
+            atomicStore(&rows_d[e], 0);
+            atomicStore(&rows_w[e], 0);
         }
-        let here = min(total - chunk, AW);
-        for (var bt = 0u; bt < here; bt += AB) {
-            if (lid >= bt && lid < bt + AB) {
-                let o = (lid - bt) * 192u;
-                for (var a = 0u; a < 64u; a++) {
-                    let d = dr[a];
-                    let gv = -(d + wl[a]);
-                    rows_d[o + a] = d.x;
-                    rows_d[o + 64u + a] = d.y;
-                    rows_d[o + 128u + a] = d.z;
-                    rows_g[o + a] = gv.x;
-                    rows_g[o + 64u + a] = gv.y;
-                    rows_g[o + 128u + a] = gv.z;
-                }
-            }
-            workgroupBarrier();
-            for (var q = 0u; q < min(AB, here - bt); q++) {
-                let o = q * 192u;
-                let gb = vec3<f32>(rows_g[o + eb], rows_g[o + 64u + eb], rows_g[o + 128u + eb]);
-                if (all(gb == vec3<f32>(0.0))) {
-                    continue;
-                }
-                for (var k = 0u; k < AE; k++) {
-                    let a = ea + 2u * k;
-                    acc[k] += rows_d[o + a] * gb.x + rows_d[o + 64u + a] * gb.y + rows_d[o + 128u + a] * gb.z;
-                }
-            }
-            workgroupBarrier();
+        workgroupBarrier();
+        let k = bt + p;
+        var i = 0u;
+        var own = vec3<f32>(0.0);
+        if (k < total) {
+            i = cell_particle(k);
+            own = particle_part(p, sub, i, lo);
         }
+        owns[lid] = own;
+        workgroupBarrier();
+        if (sub == 0u && k < total && cres[i].y > 0.5) {
+            var sum = vec3<f32>(0.0);
+            for (var t = 0u; t < AT; t++) {
+                sum += owns[lid + t];
+            }
+            add_hat(p, pos[i].xyz, sum, lo);
+        }
+        workgroupBarrier();
+        for (var q = 0u; q < min(AB, total - bt); q++) {
+            let o = q * 192u;
+            let d = vec3<f32>(f32(atomicLoad(&rows_d[o + eb])), f32(atomicLoad(&rows_d[o + 64u + eb])),
+                              f32(atomicLoad(&rows_d[o + 128u + eb])));
+            let w = vec3<f32>(f32(atomicLoad(&rows_w[o + eb])), f32(atomicLoad(&rows_w[o + 64u + eb])),
+                              f32(atomicLoad(&rows_w[o + 128u + eb])));
+            let gb = -(d + w);
+            if (all(gb == vec3<f32>(0.0))) {
+                continue;
+            }
+            for (var k2 = 0u; k2 < AE; k2++) {
+                let a = ea + 2u * k2;
+                let da = vec3<f32>(f32(atomicLoad(&rows_d[o + a])), f32(atomicLoad(&rows_d[o + 64u + a])),
+                                   f32(atomicLoad(&rows_d[o + 128u + a])));
+                acc[k2] += dot(da, gb);
+            }
+        }
+        workgroupBarrier();
     }
+    // the sums are in row units squared
+    let unit2 = g.c_unit_r * g.c_unit_r;
     let ub = unflatten(eb, 4u);
-    for (var k = 0u; k < AE; k++) {
-        if (acc[k] == 0.0) {
+    for (var k2 = 0u; k2 < AE; k2++) {
+        if (acc[k2] == 0.0) {
             continue;
         }
-        let a = ea + 2u * k;
+        let a = ea + 2u * k2;
         let ua = unflatten(a, 4u);
         let na = lo + ua;
         if (in_lattice(na)) {
             let o = ub - ua + vec3<i32>(CR);
-            add_m(node_of(na), u32(o.x + CW * (o.y + CW * o.z)), acc[k]);
+            add_m(node_of(na), u32(o.x + CW * (o.y + CW * o.z)), acc[k2] * unit2);
         }
     }
 }

@@ -81,6 +81,7 @@ struct GpuParams {
     c_nz: u32,           // ... along z
     c_spacing: f32,      // coarse node spacing (m)
     c_unit_m: f32,       // one unit of the coarse operator's fixed-point entries (layout::coarse_unit)
+    c_unit_r: f32,       // one unit of the assembly's 32-bit fixed-point rows (layout::coarse_row_unit)
     c_min_weight: f32,   // smallest node weight of the coarse field (Lattice::min_weight)
     c_tol: f32,          // coarse solve tolerance (physics::COARSE_TOL)
     c_accept: f32,       // coarse residual above which the correction is dropped (physics::COARSE_ACCEPT)

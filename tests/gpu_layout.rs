@@ -117,6 +117,7 @@ fn gpu_params_layout_matches_wgsl() {
             c_nz,
             c_spacing,
             c_unit_m,
+            c_unit_r,
             c_min_weight,
             c_tol,
             c_accept

@@ -81,6 +81,8 @@ pub struct GpuParams {
     pub c_spacing: f32,
     /// The value of one unit of the coarse operator's fixed-point entries ([`coarse_unit`]).
     pub c_unit_m: f32,
+    /// One unit of the assembly's 32-bit fixed-point rows (`coarse_row_unit`).
+    pub c_unit_r: f32,
     /// The smallest node weight of the coarse field.
     pub c_min_weight: f32,
     /// Relative residual the coarse solve stops at.
@@ -95,9 +97,21 @@ pub struct GpuParams {
 /// 64 × 64 such products, stays under 2^12 B². The unit B² 2^-44 leaves the sum 2^6 of headroom
 /// in 2^63, and resolves each product to ~1e-10 of itself.
 pub fn coarse_unit(mass: f32, h: f32) -> f32 {
-    let grad_max = 2.0 * CubicSpline::new(h).sigma() / h;
-    let b = 800.0 * mass * grad_max;
+    let b = coarse_row_bound(mass, h);
     b * b * 2f32.powi(-44)
+}
+
+/// B of [`coarse_unit`]: a bound on each entry of a particle's rows, 800 m max|∇W|.
+fn coarse_row_bound(mass: f32, h: f32) -> f32 {
+    let grad_max = 2.0 * CubicSpline::new(h).sigma() / h;
+    800.0 * mass * grad_max
+}
+
+/// One unit of the 32-bit fixed-point rows the GPU assembly sums in workgroup memory (integer
+/// atomics): B 2^-30, so a row entry stays under 2^30 units (2× headroom in an i32), and each
+/// added term is rounded by at most B 2^-31, about 1e-6 of a typical term m|∇W|.
+pub fn coarse_row_unit(mass: f32, h: f32) -> f32 {
+    coarse_row_bound(mass, h) * 2f32.powi(-30)
 }
 
 impl GpuParams {
@@ -146,6 +160,7 @@ impl GpuParams {
             c_nz: lat.dims.z as u32,
             c_spacing: lat.spacing,
             c_unit_m: coarse_unit(u.mass, h),
+            c_unit_r: coarse_row_unit(u.mass, h),
             c_min_weight: lat.min_weight(h),
             c_tol: COARSE_TOL as f32,
             c_accept: COARSE_ACCEPT as f32,

@@ -112,12 +112,13 @@ const NEIGHBOR_KINDS: &[Neighbors] = &[
 /// The 27-cell neighbour loop, written once: the 27 cells around `c` read as 9 rows (dy, dz) of
 /// 3 consecutive cells, each one contiguous range `start[first]..start[first + 3]` (grid.rs
 /// `ranges`); the body runs for every neighbour with `d = x - x_nbr` and `r2 = |d|^2 < h2`.
-/// Needs `x`, `c` and `h2` in scope.
+/// Needs `x`, `c` and `h2` in scope. `neighbors!(kind; k, n)` visits every n-th candidate of
+/// each range from its k-th, for n threads that share one particle's neighbours.
 pub const NEIGHBOR_LOOP: &str = "\
 for (var dz = 0u; dz < 3u; dz++) {
     for (var dy = 0u; dy < 3u; dy++) {
         let first = row_first(u, c, dy, dz);
-        for (var $i = $start[first]; $i < $start[first + 3u]; $i++) {
+        for (var $i = $start[first]$from; $i < $start[first + 3u]; $i += $step) {
             $d
             let r2 = dot(d, d);
             if (r2 < h2) {
@@ -162,16 +163,31 @@ fn template(file: &str, name: &str, arg: &str) -> Result<Filled, String> {
             vec![("$entry", arg.to_string()), ("$wg", wg.to_string())],
         ));
     }
+    let (kind, stride) = match arg.split_once(';') {
+        Some((kind, stride)) => {
+            let (k, n) = stride
+                .split_once(',')
+                .ok_or_else(|| format!("expected `{kind}; first, step`, got `{arg}`"))?;
+            (kind.trim(), Some((k.trim(), n.trim())))
+        }
+        None => (arg, None),
+    };
     let &(_, i, start, d) = NEIGHBOR_KINDS
         .iter()
-        .find(|k| k.0 == arg)
-        .ok_or_else(|| format!("unknown neighbour kind `{arg}` (fluid, boundary)"))?;
+        .find(|k| k.0 == kind)
+        .ok_or_else(|| format!("unknown neighbour kind `{kind}` (fluid, boundary)"))?;
+    let (from, step) = match stride {
+        Some((k, n)) => (format!(" + {k}"), n.to_string()),
+        None => (String::new(), "1u".to_string()),
+    };
     Ok((
         NEIGHBOR_LOOP,
         vec![
             ("$start", start.to_string()),
             ("$i", i.to_string()),
             ("$d", d.join("\n")),
+            ("$from", from),
+            ("$step", step),
         ],
     ))
 }
