@@ -243,20 +243,26 @@ impl GpuSolver {
                 self.dispatch(enc, Pipe::CoarseWallField, Work::Threads(z.nb))?;
                 self.dispatch(enc, Pipe::CoarseAssemble, Work::Groups(self.lattice_cells))?;
                 let threads = self.lattice.nodes() as u32 * super::layout::COARSE_NODE_LANES as u32;
-                self.dispatch(enc, Pipe::CoarsePrepare, Work::Threads(threads))?;
-                self.dispatch(enc, Pipe::CoarseStart, Work::Groups(1))?;
-                let each = Work::Indirect(ARGS_COARSE);
+                // the solve: one pass of COARSE_GPU_ITERS iterations of eight dispatches
+                let (each, one) = (Work::Indirect(ARGS_COARSE), Work::Groups(1));
+                let mut solve = vec![
+                    (Pipe::CoarsePrepare, Work::Threads(threads)),
+                    (Pipe::CoarseStart, one),
+                ];
                 for _ in 0..crate::physics::COARSE_GPU_ITERS {
-                    self.dispatch(enc, Pipe::CoarseP, each)?;
-                    self.dispatch(enc, Pipe::CoarseV, each)?;
-                    self.dispatch(enc, Pipe::CoarseAlpha, Work::Groups(1))?;
-                    self.dispatch(enc, Pipe::CoarseS, each)?;
-                    self.dispatch(enc, Pipe::CoarseT, each)?;
-                    self.dispatch(enc, Pipe::CoarseOmega, Work::Groups(1))?;
-                    self.dispatch(enc, Pipe::CoarseX, each)?;
-                    self.dispatch(enc, Pipe::CoarseCheck, Work::Groups(1))?;
+                    solve.extend([
+                        (Pipe::CoarseP, each),
+                        (Pipe::CoarseV, each),
+                        (Pipe::CoarseAlpha, one),
+                        (Pipe::CoarseS, each),
+                        (Pipe::CoarseT, each),
+                        (Pipe::CoarseOmega, one),
+                        (Pipe::CoarseX, each),
+                        (Pipe::CoarseCheck, one),
+                    ]);
                 }
-                self.dispatch(enc, Pipe::CoarseFinish, Work::Threads(threads))?;
+                solve.push((Pipe::CoarseFinish, Work::Threads(threads)));
+                self.dispatch_all(enc, &solve)?;
                 self.dispatch(enc, prolong, particles)?;
             }
             Pass::ResetWalls => enc.clear_buffer(self.bufs.get("bapplied")?, 0, None),
@@ -446,38 +452,60 @@ impl GpuSolver {
         pipe: Pipe,
         w: Work,
     ) -> GpuResult<()> {
-        let stage = self.pipes.get(pipe);
-        let bg = &self.groups[pipe as usize]
-            .as_ref()
-            .ok_or_else(|| GpuError::Validation {
-                label: stage.label.clone(),
-                message: "no bind group".into(),
-            })?[self.parity];
+        self.dispatch_all(enc, &[(pipe, w)])
+    }
+
+    /// Records the dispatches `list` in order in one compute pass, labelled and timed as the
+    /// first one's stage (wgpu orders the dispatches of a pass: each is its own usage scope), and
+    /// notes each in the trace. For long chains of small dispatches, where a pass each would cost
+    /// more host time than the GPU spends on them.
+    pub(super) fn dispatch_all(
+        &mut self,
+        enc: &mut wgpu::CommandEncoder,
+        list: &[(Pipe, Work)],
+    ) -> GpuResult<()> {
         let max = self.pipes.max_groups_per_dim;
-        let dims = match w {
-            Work::Threads(0) | Work::Groups(0) => return Ok(()),
-            Work::Threads(t) => Some(dispatch_dims(t.div_ceil(stage.row.workgroup), max)),
-            Work::Groups(g) => Some(dispatch_dims(g, max)),
-            Work::Indirect(_) => None,
+        let todo: Vec<(Pipe, Work)> = list
+            .iter()
+            .copied()
+            .filter(|(_, w)| !matches!(w, Work::Threads(0) | Work::Groups(0)))
+            .collect();
+        let Some(&(first, _)) = todo.first() else {
+            return Ok(());
         };
-        let args = self.bufs.get("args")?;
+        let head = self.pipes.get(first);
         let tw = match (&self.profile, self.timer.as_mut()) {
-            (Some(_), Some(t)) => t.writes(stage.row.stage),
+            (Some(_), Some(t)) => t.writes(head.row.stage),
             _ => None,
         };
+        let args = self.bufs.get("args")?;
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(&stage.label),
+            label: Some(&head.label),
             timestamp_writes: tw,
         });
-        pass.set_pipeline(&stage.pipeline);
-        pass.set_bind_group(0, bg, &[]);
-        match (w, dims) {
-            (Work::Indirect(off), _) => pass.dispatch_workgroups_indirect(args, off),
-            (_, Some((x, y))) => pass.dispatch_workgroups(x, y, 1),
-            _ => {}
+        for (pipe, w) in todo {
+            let stage = self.pipes.get(pipe);
+            let bg = &self.groups[pipe as usize]
+                .as_ref()
+                .ok_or_else(|| GpuError::Validation {
+                    label: stage.label.clone(),
+                    message: "no bind group".into(),
+                })?[self.parity];
+            pass.set_pipeline(&stage.pipeline);
+            pass.set_bind_group(0, bg, &[]);
+            match w {
+                Work::Indirect(off) => pass.dispatch_workgroups_indirect(args, off),
+                Work::Threads(t) => {
+                    let (x, y) = dispatch_dims(t.div_ceil(stage.row.workgroup), max);
+                    pass.dispatch_workgroups(x, y, 1);
+                }
+                Work::Groups(g) => {
+                    let (x, y) = dispatch_dims(g, max);
+                    pass.dispatch_workgroups(x, y, 1);
+                }
+            }
+            self.trace.push((self.current, stage.row.stage));
         }
-        drop(pass);
-        self.trace.push((self.current, stage.row.stage));
         Ok(())
     }
 
