@@ -4,16 +4,18 @@
 // Jacobi-preconditioned BiCGSTAB. What differs on the GPU: M is assembled afresh for every
 // correction (the CPU keeps it while the particles barely move), summed per lattice cell and
 // added with 64-bit fixed-point atomics (WGSL has neither f64 nor float atomics), and the
-// coarse system is solved in f32 by one workgroup.
+// coarse system is solved in f32, with every step of an iteration a dispatch over all nodes.
 // Entries, in recording order (gpu::record, Pass::Coarse):
 //   residual_density | residual_divergence: cres = (r / rho0 | r dt / rho0, interior);
 //   field_kappa | field_kappa_v: the complementarity with kappa, cres = (res, inside); node
 //     weights and the restricted residual into cnode;
 //   wall_field: each wall particle's weights of the coarse field into cwall;
 //   assemble: M into cmat, one workgroup per lattice cell;
-//   prepare: M in f32, the preconditioner and the right-hand side, one thread per node;
-//   solve: BiCGSTAB on the active nodes, the best iterate (0 if its relative residual is above
-//     g.c_accept) into cvec[BEST];
+//   prepare: M in f32, the preconditioner and the right-hand side, per node;
+//   bicg_start, then physics::COARSE_GPU_ITERS times bicg_p, bicg_v, bicg_alpha, bicg_s, bicg_t,
+//     bicg_omega, bicg_x, bicg_check (in one compute pass), then bicg_finish: BiCGSTAB on the
+//     active nodes, the best iterate (0 if its relative residual is above g.c_accept) into
+//     cvec[BEST];
 //   prolong_kappa | prolong_kappa_v: kappa += rho P x, projected at 0; s.z = the change / rho.
 // Reads: u, g, pos, cell_start, bpos, bstart, vel, s, nbr, warm. Writes: cres, cnode, cwall,
 // cmat, cvec, args[9..12], warm, s.z.

@@ -1,7 +1,7 @@
 //! Stage `coarse`: the coarse-grid correction of the two-level DFSPH solve
 //! (`dfsph_linear_solver = twolevel`), and the CPU twin of `shaders/coarse.wgsl`, which builds
 //! the same operator afresh for every correction (this one keeps it while the particles barely
-//! move) in 64-bit fixed point, and solves it in f32 in one workgroup.
+//! move) in 64-bit fixed point, and solves it in f32 as a chain of dispatches over all nodes.
 //!
 //! Relaxed Jacobi removes the error of a pressure field at the scale of a few particles quickly,
 //! and its smooth part (a column's pressure level) at a rate that falls with the square of the
