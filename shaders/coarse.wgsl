@@ -531,29 +531,15 @@ fn apply_row(lid: u32, q: u32, lane: u32, src: u32) -> f32 {
 
 // Writes the workgroup's sums of a and b as its partials (every thread calls it).
 fn write_partials(lid: u32, wid: u32, a: f32, b: f32) {
-    red[lid] = a;
-    red2[lid] = b;
-    for (var w = NW / 2u; w > 0u; w = w / 2u) {
-        workgroupBarrier();
-        if (lid < w) {
-            red[lid] += red[lid + w];
-            red2[lid] += red2[lid + w];
-        }
-    }
+    let t = sum_pair(lid, a, b);
     if (lid == 0u) {
-        cvec[partial(0u, wid)] = red[0];
-        cvec[partial(1u, wid)] = red2[0];
+        cvec[partial(0u, wid)] = t.x;
+        cvec[partial(1u, wid)] = t.y;
     }
 }
 
-// The totals of the two partial sums (fixed order), in thread 0.
-fn totals(lid: u32) -> vec2<f32> {
-    var a = 0.0;
-    var b = 0.0;
-    for (var w = lid; w < node_groups(); w += NW) {
-        a += cvec[partial(0u, w)];
-        b += cvec[partial(1u, w)];
-    }
+// The workgroup's sums of a and b (a fixed tree), in thread 0 (every thread calls it).
+fn sum_pair(lid: u32, a: f32, b: f32) -> vec2<f32> {
     red[lid] = a;
     red2[lid] = b;
     for (var w = NW / 2u; w > 0u; w = w / 2u) {
@@ -564,6 +550,23 @@ fn totals(lid: u32) -> vec2<f32> {
         }
     }
     return vec2<f32>(red[0], red2[0]);
+}
+
+// The totals of the two partial sums (fixed order), in thread 0.
+fn totals(lid: u32) -> vec2<f32> {
+    var a = 0.0;
+    var b = 0.0;
+    for (var w = lid; w < node_groups(); w += NW) {
+        a += cvec[partial(0u, w)];
+        b += cvec[partial(1u, w)];
+    }
+    return sum_pair(lid, a, b);
+}
+
+// Whether thread gid of a node step is the lane 0 of a node (node gid / NL), the one that
+// updates the node's vectors.
+fn node_lane0(gid: u32) -> bool {
+    return gid / NL < n_nodes() && gid % NL == 0u;
 }
 
 // Ends the solve: no further node step runs.
@@ -582,7 +585,7 @@ fn prepare(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocat
            @builtin(workgroup_id) wid: vec3<u32>) {
     let q = gid.x / NL;
     var bb = 0.0;
-    if (q < n_nodes() && gid.x % NL == 0u) {
+    if (node_lane0(gid.x)) {
         convert_row(q);
         let w = f32(atomicLoad(&cnode[q])) / WEIGHT_ONE;
         let d = m_entry(q, CCENTRE);
@@ -684,7 +687,7 @@ fn bicg_check(@builtin(local_invocation_index) lid: u32) {
 @compute @workgroup_size(256)
 fn bicg_p(@builtin(global_invocation_id) gid: vec3<u32>) {
     let q = gid.x / NL;
-    if (q >= n_nodes() || gid.x % NL != 0u) {
+    if (!node_lane0(gid.x)) {
         return;
     }
     if (cvec[scalar(S_IMPROVED)] != 0.0) {
@@ -702,10 +705,9 @@ fn bicg_p(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn bicg_v(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(workgroup_id) wid: vec3<u32>) {
     let q = gid.x / NL;
-    let lane = gid.x % NL;
-    let v = apply_row(lid, q, lane, VPH);
+    let v = apply_row(lid, q, gid.x % NL, VPH);
     var r0v = 0.0;
-    if (q < n_nodes() && lane == 0u) {
+    if (node_lane0(gid.x)) {
         cvec[at(VV, q)] = v;
         r0v = cvec[at(VR0, q)] * v;
     }
@@ -716,7 +718,7 @@ fn bicg_v(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
 @compute @workgroup_size(256)
 fn bicg_s(@builtin(global_invocation_id) gid: vec3<u32>) {
     let q = gid.x / NL;
-    if (q >= n_nodes() || gid.x % NL != 0u) {
+    if (!node_lane0(gid.x)) {
         return;
     }
     let sv = cvec[at(VR, q)] - cvec[scalar(S_ALPHA)] * cvec[at(VV, q)];
@@ -729,11 +731,10 @@ fn bicg_s(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn bicg_t(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(workgroup_id) wid: vec3<u32>) {
     let q = gid.x / NL;
-    let lane = gid.x % NL;
-    let t = apply_row(lid, q, lane, VSH);
+    let t = apply_row(lid, q, gid.x % NL, VSH);
     var tt = 0.0;
     var ts = 0.0;
-    if (q < n_nodes() && lane == 0u) {
+    if (node_lane0(gid.x)) {
         cvec[at(VT, q)] = t;
         tt = t * t;
         ts = t * cvec[at(VS, q)];
@@ -748,7 +749,7 @@ fn bicg_x(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
     let q = gid.x / NL;
     var rr = 0.0;
     var r0r = 0.0;
-    if (q < n_nodes() && gid.x % NL == 0u) {
+    if (node_lane0(gid.x)) {
         let omega = cvec[scalar(S_OMEGA)];
         cvec[at(VX, q)] += cvec[scalar(S_ALPHA)] * cvec[at(VPH, q)] + omega * cvec[at(VSH, q)];
         let r = cvec[at(VS, q)] - omega * cvec[at(VT, q)];
@@ -764,7 +765,7 @@ fn bicg_x(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
 @compute @workgroup_size(256)
 fn bicg_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
     let q = gid.x / NL;
-    if (q >= n_nodes() || gid.x % NL != 0u) {
+    if (!node_lane0(gid.x)) {
         return;
     }
     if (cvec[scalar(S_IMPROVED)] != 0.0) {

@@ -465,12 +465,12 @@ impl GpuSolver {
         list: &[(Pipe, Work)],
     ) -> GpuResult<()> {
         let max = self.pipes.max_groups_per_dim;
-        let todo: Vec<(Pipe, Work)> = list
+        let mut todo = list
             .iter()
             .copied()
             .filter(|(_, w)| !matches!(w, Work::Threads(0) | Work::Groups(0)))
-            .collect();
-        let Some(&(first, _)) = todo.first() else {
+            .peekable();
+        let Some(&(first, _)) = todo.peek() else {
             return Ok(());
         };
         let head = self.pipes.get(first);
