@@ -44,7 +44,7 @@ struct SimUniforms {
     max_speed: f32,          // Speed clamp (0 = off).
     seed_cap: u32,           // Seed neighbour cap (0 = none).
     step: u32,               // Step index (seeds the seed method's random scan offset).
-    _pad: u32,               // Padding.
+    damping: f32,            // Velocity damping rate c of the settle phase (1/s; 0 = none).
 }
 
 // GPU-only per-step constants. Rust twin: gpu::layout::GpuParams. The kernel constants are

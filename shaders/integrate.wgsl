@@ -1,5 +1,6 @@
 // integrate.wgsl (stage `integrate`): semi-implicit Euler in two halves selected by u.flags.
-// KICK: v += dt (g + a) (a only with FLAG_ACCEL); for DFSPH the kick is fused with the density
+// KICK: v = (v + dt (g + a)) / (1 + c dt) (a only with FLAG_ACCEL; c = u.damping, the settle
+// phase's damping, 0 after it); for DFSPH the kick is fused with the density
 // solve's warm start (kappa *= dens_warm, pr = kappa / rho, own index, as cpu/mod.rs does right
 // after the kick).
 // DRIFT: the optional speed clamp, x += dt v, then the escape guard: outside the domain box or
@@ -152,7 +153,7 @@ particle!(main) {
         if ((u.flags & FLAG_ACCEL) != 0u) {
             a = a + accel[i].xyz;
         }
-        v += a * dt;
+        v = (v + a * dt) / (1.0 + u.damping * dt);
         if (u.method == 0u && (u.flags & FLAG_DRIFT) == 0u) {
             var w = warm[i];
             w.x = w.x * g.dens_warm;

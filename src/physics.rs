@@ -175,6 +175,10 @@ pub fn dt_iteration_factor(k: u32, max: u32) -> f64 {
     }
 }
 
+/// The velocity damping rate c of the settle phase (`settle_time`, 1/s): the kick divides each
+/// velocity by 1 + c·dt, so motion decays as e^(−c t) while the particles find their equilibrium.
+pub const SETTLE_DAMPING: f64 = 10.0;
+
 /// The smallest iteration-rule factor: the rule never cuts dt below this share of the CFL step
 /// (the rollback's halving and `dt_min` still apply below it).
 pub const DT_ITERATION_FACTOR_MIN: f64 = 1.0 / 64.0;

@@ -119,9 +119,32 @@ pub struct Simulation {
     interrupt: std::sync::Arc<std::sync::atomic::AtomicBool>,
     /// DFSPH iterations (divergence, density) of the last step.
     last_iters: (u32, u32),
+    /// `dfsph_linear_solver = auto` has handed over to the two-level solve (until a reset).
+    auto_twolevel: bool,
+    /// The moving average of the iterations per step of the larger DFSPH solve (weight
+    /// [`AUTO_ITERATION_WEIGHT`] per step), which `auto` compares with half the cap.
+    auto_iterations: f64,
+    /// The velocity damping rate in force (1/s): [`physics::SETTLE_DAMPING`](crate::physics::SETTLE_DAMPING)
+    /// while [`Simulation::settle`] runs, 0 otherwise.
+    damping: f64,
     /// Lifetime totals.
     pub totals: StepStats,
 }
+
+/// The weight of one step in `auto`'s moving average of the iteration count (from 0 at the
+/// start): about 32 steps, so a
+/// splash or an impact that needs many iterations (or a cap hit) for a few steps does not hand a
+/// flow over to the two-level solve: handing over at a dam break's first cap hit cost 2.6× the
+/// wall time at a/dp = 20 on the CPU, for the same front.
+const AUTO_ITERATION_WEIGHT: f64 = 1.0 / 32.0;
+
+/// The average Jacobi iterations per step above which `auto` hands over to the two-level solve
+/// (or half of `dfsph_max_iterations`, if that is lower). The resting tank takes 21 Jacobi
+/// iterations a step at H/dp = 12, where Jacobi holds its pressure to 0.9 %, and 26 and more
+/// (with cap hits from rest) at 24 and beyond, where its level lags; a dam break takes 4. At 20
+/// the tank at 12 was handed over, and its two-level solve then breathed (±25 % bottom pressure
+/// around t = 1 s; docs/solver).
+const AUTO_ITERATIONS: f64 = 25.0;
 
 /// How far below dt_min·… a rollback may halve before giving up.
 const MAX_ROLLBACKS: u32 = 24;
@@ -134,6 +157,34 @@ impl Simulation {
         })
     }
 
+    /// The settle phase of `settle_time` (run by every constructor): the scene's fluid runs with
+    /// its velocities damped at [`physics::SETTLE_DAMPING`](crate::physics::SETTLE_DAMPING),
+    /// without emitters or sinks, and the clock, the step count and the totals then start again
+    /// from 0 on the settled state. A settle that fails leaves the state as it was when it failed,
+    /// and logs why; the first real step reports the failure again if it persists.
+    fn settle(&mut self) {
+        let duration = self.params.settle_time;
+        if duration <= 0.0 {
+            return;
+        }
+        self.damping = crate::physics::SETTLE_DAMPING;
+        let result = self.run_until(duration, |_, _| {});
+        self.damping = 0.0;
+        if let Err(e) = result {
+            log::error!("the settle phase stopped at t = {:.3} s: {e}", self.t);
+        }
+        log::info!(
+            "settled {} particles for {:.3} s in {} steps",
+            self.backend.len(),
+            self.t,
+            self.steps
+        );
+        self.t = 0.0;
+        self.steps = 0;
+        self.totals = StepStats::default();
+        self.frame_steps = None;
+    }
+
     /// Builds a simulation of a scene on the backend `make` returns, or `make`'s error (the GPU
     /// backend's typed error, so the caller can fall back to the CPU).
     /// A backend that cannot run the scene's recipe (`Backend::supports`) is an error too.
@@ -142,7 +193,7 @@ impl Simulation {
         make: impl FnOnce(&Statics, Particles) -> Result<Box<dyn Backend>, E>,
     ) -> Result<Simulation, E> {
         let mut err = None;
-        let sim = Simulation::with_backend(scene, |s, p| {
+        let mut sim = Simulation::build(scene, |s, p| {
             let fallback = CpuSolver::new(s, Particles::new(0, &[], &[]));
             match make(s, p) {
                 Ok(b) => b,
@@ -156,14 +207,25 @@ impl Simulation {
             Some(e) => Err(e),
             None => {
                 sim.backend.supports(&sim.features())?;
+                sim.settle();
                 Ok(sim)
             }
         }
     }
 
     /// Builds a simulation of a scene on the backend `make` returns for the statics and the
-    /// initial particles.
+    /// initial particles, and settles it (`settle_time`).
     pub fn with_backend(
+        scene: Scene,
+        make: impl FnOnce(&Statics, Particles) -> Box<dyn Backend>,
+    ) -> Simulation {
+        let mut sim = Simulation::build(scene, make);
+        sim.settle();
+        sim
+    }
+
+    /// [`Simulation::with_backend`] before the settle phase.
+    fn build(
         scene: Scene,
         make: impl FnOnce(&Statics, Particles) -> Box<dyn Backend>,
     ) -> Simulation {
@@ -209,6 +271,9 @@ impl Simulation {
             last_recipe: None,
             interrupt: Default::default(),
             last_iters: (0, 0),
+            damping: 0.0,
+            auto_twolevel: false,
+            auto_iterations: 0.0,
             scene,
             params,
             statics,
@@ -334,12 +399,27 @@ impl Simulation {
     pub fn features(&self) -> Features {
         Features {
             method: self.params.method(),
-            linear_solver: self.params.linear_solver(),
+            linear_solver: self.linear_solver(),
             viscosity: self.effective_viscosity() > 0.0 || self.params.xsph > 0.0,
             surface_tension: self.params.surface_tension > 0.0,
             emitters: !self.emitters.is_empty(),
             sinks: self.sinks.iter().any(|s| s.enabled),
             obstacles: !self.statics.obstacles.is_empty(),
+        }
+    }
+
+    /// The DFSPH linear solver in force: the parameter's, or for `auto` relaxed Jacobi until its
+    /// iteration count per step, averaged over about 32 steps, passes 25 (or half of
+    /// `dfsph_max_iterations`, the mark at which the iteration rule starts shortening dt, if that
+    /// is lower); then the two-level solve from the next step on, until a reset.
+    /// Jacobi is the cheaper step where it converges in a few iterations (a shallow flow); where
+    /// it does not (a deep column) its pressure level lags, and the two-level solve holds it in
+    /// about two (docs/solver).
+    pub fn linear_solver(&self) -> LinearSolver {
+        match self.params.linear_solver() {
+            Some(l) => l,
+            None if self.auto_twolevel => LinearSolver::TwoLevel,
+            None => LinearSolver::Jacobi,
         }
     }
 
@@ -500,7 +580,7 @@ impl Simulation {
             max_speed: p.max_speed as f32,
             seed_cap: p.seed_neighbor_cap as u32,
             step: self.steps as u32,
-            _pad: 0,
+            damping: self.damping as f32,
         }
     }
 
@@ -529,7 +609,7 @@ impl Simulation {
         }
         let mut dt = p.dt_max;
         let method = p.method();
-        if method == Method::Dfsph && p.linear_solver() == LinearSolver::TwoLevel {
+        if method == Method::Dfsph && self.linear_solver() == LinearSolver::TwoLevel {
             // The two-level solve is stable only below dt ≈ 0.4 dp/√(gH): at H/dp = 24 the
             // resting tank breathed and burst at 5 ms and was calm at 3 ms (docs/solver). Its
             // CFL speed is at least the free-fall speed of the scene's deepest drop, √(2 g H).
@@ -666,6 +746,20 @@ impl Simulation {
             p.dfsph_max_density_error,
         ));
         let k = rep.div_iters.max(rep.dens_iters);
+        self.auto_iterations += AUTO_ITERATION_WEIGHT * (f64::from(k) - self.auto_iterations);
+        let struggling = self.auto_iterations > AUTO_ITERATIONS.min(0.5 * f64::from(max));
+        if p.linear_solver().is_none() && !self.auto_twolevel && struggling {
+            let mut f = self.features();
+            f.linear_solver = LinearSolver::TwoLevel;
+            if self.backend.supports(&f).is_ok() {
+                self.auto_twolevel = true;
+                log::info!(
+                    "dfsph_linear_solver auto: at t = {:.3} s Jacobi averaged {:.1} iterations per step (cap {max}); the two-level solve takes over",
+                    self.t,
+                    self.auto_iterations
+                );
+            }
+        }
         self.iter_factor = (self.iter_factor * crate::physics::dt_iteration_factor(k, max))
             .clamp(crate::physics::DT_ITERATION_FACTOR_MIN, 1.0);
         cap_hits
@@ -701,8 +795,10 @@ impl Simulation {
         let solve = SolveSettings::new(p);
         let dp = p.particle_spacing;
         let mut candidates = Vec::new();
-        for e in &mut self.emitters {
-            candidates.extend(e.plan(self.t, dt as f64, dp));
+        if self.damping == 0.0 {
+            for e in &mut self.emitters {
+                candidates.extend(e.plan(self.t, dt as f64, dp));
+            }
         }
         // a paused, stopped or not yet started emitter costs nothing
         f.emitters = !candidates.is_empty();
@@ -712,7 +808,11 @@ impl Simulation {
             recipe: &recipe,
             solve: &solve,
             statics: &self.statics,
-            sinks: &self.sinks,
+            sinks: if self.damping == 0.0 {
+                &self.sinks
+            } else {
+                &[]
+            },
             candidates: &candidates,
             interrupt: Some(&self.interrupt),
         });

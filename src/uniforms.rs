@@ -77,8 +77,9 @@ pub struct SimUniforms {
     pub seed_cap: u32,
     /// Step index (seeds the seed method's random scan offset).
     pub step: u32,
-    /// Padding.
-    pub _pad: u32,
+    /// Velocity damping rate c of the settle phase (1/s; 0 = none): the kick divides the new
+    /// velocity by 1 + c·dt.
+    pub damping: f32,
 }
 
 /// `flags`: the viscosity/XSPH pass ran, so `accel` holds non-pressure accelerations.

@@ -789,3 +789,44 @@ fn every_runtime_parameter_at_its_range_ends_runs() {
         failures.join("\n")
     );
 }
+
+/// `dfsph_linear_solver = auto` (the default) runs relaxed Jacobi while it converges in a few
+/// iterations, keeps it through a step at the cap (a spike), hands over to the two-level solve
+/// once its iterations, averaged over about 32 steps, pass half a low cap, and starts again from
+/// Jacobi on a reset.
+#[test]
+fn the_auto_linear_solver_hands_over_when_jacobi_needs_many_iterations() {
+    use sph_fluid::params::LinearSolver;
+    let mut sim = Simulation::new(tiny_dam());
+    assert_eq!(sim.params().dfsph_linear_solver, "auto", "the default");
+    for _ in 0..20 {
+        let st = sim.step().expect("step");
+        assert_eq!(st.cap_hits, 0, "the tiny dam converges");
+        assert_eq!(
+            sim.linear_solver(),
+            LinearSolver::Jacobi,
+            "a shallow dam stays on Jacobi"
+        );
+    }
+    // a cap this low stops the same dam's Jacobi solves unconverged, every step
+    sim.set_params(&[("dfsph_max_iterations".into(), ParamValue::Integer(2))])
+        .expect("valid parameters");
+    let mut handed = None;
+    for k in 0..60 {
+        sim.step().expect("step");
+        if sim.linear_solver() == LinearSolver::TwoLevel {
+            handed.get_or_insert(k);
+        }
+    }
+    assert!(handed.is_some(), "60 capped steps hand over");
+    assert!(
+        sim.last_stages().contains(&Stage::Coarse),
+        "the steps after the hand-over run the coarse stage"
+    );
+    sim.reset().expect("reset");
+    assert_eq!(
+        sim.linear_solver(),
+        LinearSolver::Jacobi,
+        "a reset starts from Jacobi again"
+    );
+}

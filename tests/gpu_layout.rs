@@ -75,7 +75,7 @@ fn sim_uniforms_layout_matches_wgsl() {
             max_speed,
             seed_cap,
             step,
-            _pad
+            damping
         ]
     );
     check("SimUniforms", std::mem::size_of::<SimUniforms>(), rust);

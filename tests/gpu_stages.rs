@@ -748,6 +748,7 @@ fn integrate_matches_cpu() {
         u.flags = FLAG_ACCEL;
         u.max_speed = 0.3;
         u.dt = 0.01; // large, so the escape guard and the clamp fire
+        u.damping = 20.0; // the settle phase divides the kick by 1 + c dt
     }) else {
         return;
     };
@@ -800,6 +801,7 @@ fn integrate_seed_matches_cpu() {
     let Some(fx) = fixture(Method::Seed, |u| {
         u.max_speed = 0.3;
         u.dt = 0.01; // large, so the escape guard and the clamp fire
+        u.damping = 20.0; // the settle phase divides the kick by 1 + c dt
     }) else {
         return;
     };

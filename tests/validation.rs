@@ -184,3 +184,54 @@ fn a_resting_column_holds_its_pressure_at_every_step_and_resolution() {
         iterations[1]
     );
 }
+
+/// The speeds of the resting tank at H/dp = `res` over its last 0.5 s to `t_end`: (RMS over the
+/// particles and those steps, the largest at the end) over √(gH).
+fn resting_speeds(res: usize, extra: &[(&str, ParamValue)], t_end: f64) -> (f64, f64) {
+    let mut cfg = CaseConfig::new(Method::Dfsph, res);
+    cfg.extra = extra
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    let mut sim = cfg.simulation(hydrostatic::scene(&cfg)).expect("builds");
+    assert_eq!(sim.time(), 0.0, "the settle phase leaves the clock at 0");
+    assert_eq!(
+        sim.steps(),
+        0,
+        "the settle phase leaves the step count at 0"
+    );
+    let from = t_end - 0.5;
+    let (mut sum2, mut count, mut vmax) = (0.0f64, 0usize, 0.0f64);
+    sim.run_until(t_end, |s, st| {
+        if st.t + 2.0 * st.dt >= from {
+            s.request_frame();
+        }
+        if st.t >= from {
+            let f = s.frame();
+            vmax = 0.0;
+            for v in &f.vel[..f.n] {
+                let v = v.truncate().length() as f64;
+                sum2 += v * v;
+                vmax = vmax.max(v);
+            }
+            count += f.n;
+        }
+    })
+    .expect("runs");
+    let u = (9.81 * hydrostatic::HEIGHT).sqrt();
+    ((sum2 / count as f64).sqrt() / u, vmax / u)
+}
+
+#[test]
+fn a_settled_tank_starts_closer_to_rest() {
+    let solve = ("dfsph_linear_solver", ParamValue::String("twolevel".into()));
+    let (rms0, max0) = resting_speeds(12, std::slice::from_ref(&solve), 2.0);
+    let (rms1, max1) = resting_speeds(12, &[solve, ("settle_time", ParamValue::Double(1.0))], 2.0);
+    eprintln!(
+        "H/dp = 12 over 2 s: RMS {rms0:.5} -> {rms1:.5}, max {max0:.5} -> {max1:.5} sqrt(gH)"
+    );
+    assert!(
+        rms1 <= 0.6 * rms0 && max1 < max0,
+        "settling for 1 s did not calm the tank: RMS speed {rms0:.5} -> {rms1:.5}, largest {max0:.5} -> {max1:.5} sqrt(gH)"
+    );
+}

@@ -10,6 +10,7 @@
 #   bash .ci/device/gpu.sh dam             # the dam break on the GPU at a/dp = 40
 #   bash .ci/device/gpu.sh developed       # DFSPH and WCSPH at 100k and 1M, a dam break from 0.3 s
 #   HYDRO_SOLVERS=twolevel bash .ci/device/gpu.sh hydro      # the two-level solve on the GPU
+#   HYDRO_SOLVERS=twolevel HYDRO_RES=48 HYDRO_SETTLE=1 bash .ci/device/gpu.sh hydro  # settled first
 #   DEV_SOLVERS=dfsph DEV_LINEAR=twolevel bash .ci/device/gpu.sh developed
 #
 # Parts run in the order given, each under its own timeout (STRESS_T, SKIP_T, PARETO_T in
@@ -89,12 +90,14 @@ for part in "$@"; do
     hydro)
         # DFSPH's accuracy at resolution (issue 13): one JSON object per run, cap hits included;
         # HYDRO_SOLVERS: the dfsph_linear_solver values to run (default jacobi); HYDRO_RES the
-        # resolutions (default 24 48); HYDRO_DUR the simulated seconds (default 2)
+        # resolutions (default 24 48); HYDRO_DUR the simulated seconds (default 2); HYDRO_SETTLE a
+        # settle_time in seconds (default none; the files then end in _settle<s>)
         for solver in ${HYDRO_SOLVERS:-jacobi}; do
             for res in ${HYDRO_RES:-24 48}; do
-                f="$W/hydro_gpu_${solver}_$res"
+                f="$W/hydro_gpu_${solver}_$res${HYDRO_SETTLE:+_settle$HYDRO_SETTLE}"
                 timeout "${HYDRO_T:-240}" $B validate hydrostatic --backend gpu --resolution $res \
-                    --duration "${HYDRO_DUR:-2}" --set dfsph_linear_solver=$solver --json > "$f.json" 2> "$f.err"
+                    --duration "${HYDRO_DUR:-2}" --set dfsph_linear_solver=$solver \
+                    ${HYDRO_SETTLE:+--set settle_time=$HYDRO_SETTLE} --json > "$f.json" 2> "$f.err"
                 stamp "hydro $solver $res rc=$?"; cat "$f.json" | tee -a "$L"; echo | tee -a "$L"
             done
         done ;;

@@ -118,7 +118,7 @@ enum Cmd {
         /// DFSPH density tolerance (%).
         #[arg(long)]
         density_tol: Option<f64>,
-        /// DFSPH linear solver (jacobi, chebyshev, twolevel), or the default.
+        /// DFSPH linear solver (auto, jacobi, chebyshev or twolevel; default: the parameter's, auto).
         #[arg(long)]
         linear_solver: Option<String>,
         /// Also time salva3d's DFSPH on the same scene and time step (this many steps per size;
@@ -490,10 +490,10 @@ fn main() -> Result<()> {
             json,
         } => {
             let linear_solver = match linear_solver.as_deref() {
-                None => None,
+                None | Some("auto") => None,
                 Some(l) => Some(LinearSolver::parse(l).ok_or_else(|| {
                     anyhow::anyhow!(
-                        "unknown linear solver `{l}`: one of {}",
+                        "unknown linear solver `{l}`: auto or one of {}",
                         LinearSolver::NAMES.join(", ")
                     )
                 })?),

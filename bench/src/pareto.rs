@@ -22,7 +22,8 @@ use std::fmt::Write as _;
 /// One method with its settings.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MethodSpec {
-    /// Our DFSPH at a density tolerance (%).
+    /// Our DFSPH with relaxed Jacobi (`dfsph_linear_solver = jacobi`, pinned so that the sweep
+    /// compares the two solves rather than what `auto` picked) at a density tolerance (%).
     Dfsph(f64),
     /// Our DFSPH with the two-level solve (`dfsph_linear_solver = twolevel`) at a density
     /// tolerance (%).
@@ -288,7 +289,12 @@ pub fn dam_t_end() -> f64 {
 fn our_config(job: &Job) -> CaseConfig {
     let mut cfg = CaseConfig::new(Method::Dfsph, job.resolution);
     match job.method {
-        MethodSpec::Dfsph(t) | MethodSpec::Salva(t) => cfg.density_tol_pct = Some(t),
+        MethodSpec::Dfsph(t) => {
+            cfg.density_tol_pct = Some(t);
+            let jacobi = ParamValue::String(LinearSolver::Jacobi.to_string());
+            cfg.extra.push(("dfsph_linear_solver".into(), jacobi));
+        }
+        MethodSpec::Salva(t) => cfg.density_tol_pct = Some(t),
         MethodSpec::TwoLevel(t) => {
             cfg.density_tol_pct = Some(t);
             let twolevel = ParamValue::String(LinearSolver::TwoLevel.to_string());

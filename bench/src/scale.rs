@@ -347,7 +347,10 @@ pub fn run_size(choice: BackendChoice, requested: usize, o: &Options) -> Result<
         },
         device,
         solver: method.name().into(),
-        linear_solver: sim.params().dfsph_linear_solver.clone(),
+        linear_solver: match sim.params().linear_solver() {
+            Some(l) => l.to_string(),
+            None => format!("auto ({})", sim.linear_solver()),
+        },
         requested,
         particles: n,
         boundary: nb,

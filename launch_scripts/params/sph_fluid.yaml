@@ -31,8 +31,8 @@
     dfsph_max_density_error: 0.05
     # DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent [%]; [0.001, 10]; runtime
     dfsph_max_divergence_error: 0.01
-    # DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver); one of jacobi, chebyshev, twolevel; runtime
-    dfsph_linear_solver: "jacobi"
+    # DFSPH linear solver of both solves: auto (default: jacobi until it averages more than 25 iterations per step, or half of dfsph_max_iterations, over about 32 steps; then twolevel until a reset), jacobi (relaxed Jacobi), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver); one of auto, jacobi, chebyshev, twolevel; runtime
+    dfsph_linear_solver: "auto"
     # Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi; above 0.95 the resting tank at H/dp = 24 diverged); [0, 0.95]; runtime
     dfsph_chebyshev_rho: 0.9
     # DFSPH minimum Jacobi iterations per solve; [1, 100]; runtime
@@ -47,6 +47,8 @@
     seed_neighbor_cap: 0
     # Clamp on particle speed, counted when it fires; 0 = off [m/s]; [0, 1000]; runtime
     max_speed: 0.0
+    # Damped relaxation before t = 0: the scene's fluid first runs this long with its velocities damped (emitters and sinks idle), so a resting tank starts from the particles' own equilibrium instead of a lattice; 0 = off [s]; [0, 10]; start-up
+    settle_time: 0.0
     # Real-time factor: simulated seconds per wall second in the node; [0.001, 100]; runtime
     time_scale: 1.0
     # Scene file (YAML) to simulate; empty = the embedded default dam break; start-up

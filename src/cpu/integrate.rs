@@ -1,5 +1,6 @@
 //! Stage `integrate`: semi-implicit Euler in two halves selected by the uniform flags.
-//! KICK: vᵢ += dt (g + aᵢ) (aᵢ only when a non-pressure pass ran). DRIFT: the optional speed clamp,
+//! KICK: vᵢ ← (vᵢ + dt (g + aᵢ)) / (1 + c dt) (aᵢ only when a non-pressure pass ran; c the settle
+//! phase's damping, 0 after it). DRIFT: the optional speed clamp,
 //! xᵢ += dt vᵢ, then the escape guard: a particle outside the domain box, or inside an obstacle,
 //! is projected back onto the surface and its outward velocity removed; each correction is counted.
 //! Mirrors `shaders/integrate.wgsl`. Reads `accel`, obstacles; writes `vel`, `pos`, `flags`
@@ -42,7 +43,7 @@ pub fn integrate(
                 } else {
                     gr
                 };
-                v += a * dt;
+                v = (v + a * dt) / (1.0 + u.damping * dt);
             }
             if u.flags & FLAG_DRIFT != 0 {
                 if u.max_speed > 0.0 {

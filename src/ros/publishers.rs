@@ -194,6 +194,7 @@ pub fn diagnostics(s: &Snapshot, stamp: Time, node: &str) -> DiagnosticArray {
                 ),
                 kv("cap_hits", s.cap_hits.to_string()),
                 kv("solver", s.solver.clone()),
+                kv("linear_solver", s.linear_solver.clone()),
             ],
         }],
     }

@@ -85,6 +85,8 @@ pub struct Snapshot {
     pub failure: Option<String>,
     /// Solver method name.
     pub solver: String,
+    /// The DFSPH linear solver in force (`Simulation::linear_solver`: `auto` resolved).
+    pub linear_solver: String,
     /// Kinematic viscosity in use (m²/s).
     pub viscosity: f64,
     /// Backend name.
@@ -289,6 +291,7 @@ impl Loop {
             paused: self.paused,
             failure: self.failure.clone(),
             solver,
+            linear_solver: self.sim.linear_solver().to_string(),
             viscosity,
             backend: self.sim.backend_name(),
             wall_s: self.since.elapsed().as_secs_f64(),

@@ -68,6 +68,8 @@ pub struct DamResult {
     pub measured_compression_mean_pct: f64,
     /// The largest compression of any particle at any step (%).
     pub measured_compression_max_pct: f64,
+    /// The DFSPH linear solver in force at the end (`dfsph_linear_solver = auto` resolved).
+    pub linear_solver: String,
 }
 
 /// The scene at `resolution` = a/dp.
@@ -178,6 +180,7 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
         cap_hits: u64::from(t.cap_hits),
         measured_compression_mean_pct: t.measured_density_error_pct / t.steps.max(1) as f64,
         measured_compression_max_pct: t.measured_density_error_max_pct,
+        linear_solver: sim.linear_solver().to_string(),
     };
     Ok((res, sim))
 }
