@@ -485,7 +485,7 @@ param_table! {
     dfsph_max_divergence_error: f64 = 0.01, unit "%", range ParamRange::Float { min: 0.001, max: 10.0 }, runtime true,
         "DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent";
     dfsph_linear_solver: String = "auto", unit "", range ParamRange::Choices(LINEAR_SOLVERS), runtime true,
-        "DFSPH linear solver of both solves: auto (default: jacobi until it averages more than 25 iterations per step, or half of dfsph_max_iterations, over about 32 steps; then twolevel until a reset), jacobi (relaxed Jacobi), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver)";
+        "DFSPH linear solver of both solves: auto (default: jacobi until it averages more than 25 iterations per step, or half of dfsph_max_iterations, over about 32 steps, or two of about 32 steps hit the cap; then twolevel until a reset), jacobi (relaxed Jacobi), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver)";
     dfsph_chebyshev_rho: f64 = 0.9, unit "1", range ParamRange::Float { min: 0.0, max: 0.95 }, runtime true,
         "Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi; above 0.95 the resting tank at H/dp = 24 diverged)";
     dfsph_min_iterations: i64 = 2, unit "1", range ParamRange::Int { min: 1, max: 100 }, runtime true,

@@ -124,6 +124,8 @@ pub struct Simulation {
     /// The moving average of the iterations per step of the larger DFSPH solve (weight
     /// [`AUTO_ITERATION_WEIGHT`] per step), which `auto` compares with half the cap.
     auto_iterations: f64,
+    /// The moving average (same weight) of the steps with a cap hit.
+    auto_caps: f64,
     /// The velocity damping rate in force (1/s): [`physics::SETTLE_DAMPING`](crate::physics::SETTLE_DAMPING)
     /// while [`Simulation::settle`] runs, 0 otherwise.
     damping: f64,
@@ -274,6 +276,7 @@ impl Simulation {
             damping: 0.0,
             auto_twolevel: false,
             auto_iterations: 0.0,
+            auto_caps: 0.0,
             scene,
             params,
             statics,
@@ -411,7 +414,9 @@ impl Simulation {
     /// The DFSPH linear solver in force: the parameter's, or for `auto` relaxed Jacobi until its
     /// iteration count per step, averaged over about 32 steps, passes 25 (or half of
     /// `dfsph_max_iterations`, the mark at which the iteration rule starts shortening dt, if that
-    /// is lower); then the two-level solve from the next step on, until a reset.
+    /// is lower), or two of about 32 steps stop at the cap (at H/dp = 48 Jacobi's mean-error stop
+    /// is met in 12 iterations a step while its level lags and solves hit the cap); then the
+    /// two-level solve from the next step on, until a reset.
     /// Jacobi is the cheaper step where it converges in a few iterations (a shallow flow); where
     /// it does not (a deep column) its pressure level lags, and the two-level solve holds it in
     /// about two (docs/solver).
@@ -747,16 +752,21 @@ impl Simulation {
         ));
         let k = rep.div_iters.max(rep.dens_iters);
         self.auto_iterations += AUTO_ITERATION_WEIGHT * (f64::from(k) - self.auto_iterations);
-        let struggling = self.auto_iterations > AUTO_ITERATIONS.min(0.5 * f64::from(max));
+        let capped = f64::from(u8::from(cap_hits > 0));
+        self.auto_caps += AUTO_ITERATION_WEIGHT * (capped - self.auto_caps);
+        // two capped steps within about 32 (one alone is a spike)
+        let struggling = self.auto_iterations > AUTO_ITERATIONS.min(0.5 * f64::from(max))
+            || self.auto_caps > 1.5 * AUTO_ITERATION_WEIGHT;
         if p.linear_solver().is_none() && !self.auto_twolevel && struggling {
             let mut f = self.features();
             f.linear_solver = LinearSolver::TwoLevel;
             if self.backend.supports(&f).is_ok() {
                 self.auto_twolevel = true;
                 log::info!(
-                    "dfsph_linear_solver auto: at t = {:.3} s Jacobi averaged {:.1} iterations per step (cap {max}); the two-level solve takes over",
+                    "dfsph_linear_solver auto: at t = {:.3} s Jacobi averaged {:.1} iterations per step (cap {max}), {:.1} % of its steps at the cap; the two-level solve takes over",
                     self.t,
-                    self.auto_iterations
+                    self.auto_iterations,
+                    100.0 * self.auto_caps
                 );
             }
         }
