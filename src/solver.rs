@@ -122,7 +122,8 @@ pub struct Simulation {
     /// `dfsph_linear_solver = auto` has handed over to the two-level solve (until a reset).
     auto_twolevel: bool,
     /// The moving average of the iterations per step of the larger DFSPH solve (weight
-    /// [`AUTO_ITERATION_WEIGHT`] per step), which `auto` compares with half the cap.
+    /// [`AUTO_ITERATION_WEIGHT`] per step), which `auto` compares with [`AUTO_ITERATIONS`] (or
+    /// half the cap). The settle phase's steps count too.
     auto_iterations: f64,
     /// The moving average (same weight) of the steps with a cap hit.
     auto_caps: f64,
@@ -133,10 +134,9 @@ pub struct Simulation {
     pub totals: StepStats,
 }
 
-/// The weight of one step in `auto`'s moving average of the iteration count (from 0 at the
-/// start): about 32 steps, so a
-/// splash or an impact that needs many iterations (or a cap hit) for a few steps does not hand a
-/// flow over to the two-level solve: handing over at a dam break's first cap hit cost 2.6× the
+/// The weight of one step in `auto`'s moving averages (from 0 at the start): about 32 steps, so a
+/// splash or an impact that needs many iterations (or one cap hit) for a few steps does not hand
+/// a flow over to the two-level solve: handing over at a dam break's first cap hit cost 2.6× the
 /// wall time at a/dp = 20 on the CPU, for the same front.
 const AUTO_ITERATION_WEIGHT: f64 = 1.0 / 32.0;
 

@@ -790,7 +790,7 @@ fn every_runtime_parameter_at_its_range_ends_runs() {
     );
 }
 
-/// `dfsph_linear_solver = auto` (the default) runs relaxed Jacobi while it converges in a few
+/// `dfsph_linear_solver = auto` runs relaxed Jacobi while it converges in a few
 /// iterations, keeps it through a step at the cap (a spike), hands over to the two-level solve
 /// once its iterations, averaged over about 32 steps, pass half a low cap, and starts again from
 /// Jacobi on a reset.
@@ -798,7 +798,12 @@ fn every_runtime_parameter_at_its_range_ends_runs() {
 fn the_auto_linear_solver_hands_over_when_jacobi_needs_many_iterations() {
     use sph_fluid::params::LinearSolver;
     let mut sim = Simulation::new(tiny_dam());
-    assert_eq!(sim.params().dfsph_linear_solver, "auto", "the default");
+    assert_eq!(sim.linear_solver(), LinearSolver::Jacobi, "the default");
+    sim.set_params(&[(
+        "dfsph_linear_solver".into(),
+        ParamValue::String("auto".into()),
+    )])
+    .expect("valid parameters");
     for _ in 0..20 {
         let st = sim.step().expect("step");
         assert_eq!(st.cap_hits, 0, "the tiny dam converges");

@@ -118,7 +118,7 @@ enum Cmd {
         /// DFSPH density tolerance (%).
         #[arg(long)]
         density_tol: Option<f64>,
-        /// DFSPH linear solver (auto, jacobi, chebyshev or twolevel; default: the parameter's, auto).
+        /// DFSPH linear solver (jacobi, auto, chebyshev or twolevel; default: the parameter's, jacobi).
         #[arg(long)]
         linear_solver: Option<String>,
         /// Also time salva3d's DFSPH on the same scene and time step (this many steps per size;
