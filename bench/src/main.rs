@@ -16,7 +16,7 @@ use serde_json::json;
 use sph_bench::render::{self, ColorBy, RenderOptions};
 use sph_bench::{pareto, stress};
 use sph_fluid::choice::BackendChoice;
-use sph_fluid::params::LinearSolver;
+use sph_fluid::params::{FluidParams, ParamRange, ParamValue};
 use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
 use sph_fluid::{Method, Scene, Simulation};
 use std::time::Instant;
@@ -489,15 +489,10 @@ fn main() -> Result<()> {
             from,
             json,
         } => {
-            let linear_solver = match linear_solver.as_deref() {
-                None | Some("auto") => None,
-                Some(l) => Some(LinearSolver::parse(l).ok_or_else(|| {
-                    anyhow::anyhow!(
-                        "unknown linear solver `{l}`: auto or one of {}",
-                        LinearSolver::NAMES.join(", ")
-                    )
-                })?),
-            };
+            let linear_solver = linear_solver
+                .as_deref()
+                .map(linear_solver_choice)
+                .transpose()?;
             let Some(method) = Method::parse(&solver) else {
                 bail!("unknown solver `{solver}`: dfsph, wcsph or seed")
             };
@@ -537,6 +532,21 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `--linear-solver`: a value of `dfsph_linear_solver`, checked against the parameter's declared
+/// choices (`auto` included), as the static name the table holds.
+fn linear_solver_choice(l: &str) -> Result<&'static str> {
+    const NAME: &str = "dfsph_linear_solver";
+    FluidParams::default().set(NAME, &ParamValue::String(l.to_string()))?;
+    match FluidParams::spec(NAME).map(|s| s.range) {
+        Some(ParamRange::Choices(choices)) => Ok(choices
+            .iter()
+            .copied()
+            .find(|&c| c == l)
+            .expect("the range check accepted it")),
+        _ => bail!("`{NAME}` is declared with a list of choices"),
+    }
 }
 
 /// The parameter table as markdown (the README's copy comes from here).

@@ -15,7 +15,7 @@ use sph_fluid::backend::{Backend, SolveSettings, Statics, StepInput};
 use sph_fluid::choice::{BackendChoice, make_backend};
 use sph_fluid::cpu::CpuSolver;
 use sph_fluid::gpu::{AdapterPolicy, GpuContext, GpuError, GpuSolver};
-use sph_fluid::params::{LinearSolver, Method};
+use sph_fluid::params::Method;
 use sph_fluid::particles::Particles;
 use sph_fluid::recipe::Features;
 use sph_fluid::scene::{Domain, FluidBlock, Scene, SceneFile};
@@ -92,8 +92,8 @@ pub struct ScaleRow {
 pub struct Tuning {
     /// DFSPH density tolerance (%).
     pub density_tol: Option<f64>,
-    /// DFSPH linear solver.
-    pub linear_solver: Option<LinearSolver>,
+    /// DFSPH linear solver (a `dfsph_linear_solver` value, `auto` included).
+    pub linear_solver: Option<&'static str>,
 }
 
 /// The benchmark scene: a column (k × k × 2k lattice) at the back of a 3k-long tank.
@@ -113,7 +113,7 @@ pub fn scene_file(n: usize, method: Method, tuning: Tuning) -> SceneFile {
         params.insert("dfsph_max_density_error".into(), t.into());
     }
     if let Some(l) = tuning.linear_solver {
-        params.insert("dfsph_linear_solver".into(), l.to_string().into());
+        params.insert("dfsph_linear_solver".into(), l.into());
     }
     SceneFile {
         name: format!("scale-{n}"),
