@@ -804,8 +804,10 @@ impl Simulation {
         let p = &self.params;
         let solve = SolveSettings::new(p);
         let dp = p.particle_spacing;
+        // the settle phase relaxes the scene's own fluid: no emitter or sink acts in it
+        let settling = self.damping > 0.0;
         let mut candidates = Vec::new();
-        if self.damping == 0.0 {
+        if !settling {
             for e in &mut self.emitters {
                 candidates.extend(e.plan(self.t, dt as f64, dp));
             }
@@ -818,11 +820,7 @@ impl Simulation {
             recipe: &recipe,
             solve: &solve,
             statics: &self.statics,
-            sinks: if self.damping == 0.0 {
-                &self.sinks
-            } else {
-                &[]
-            },
+            sinks: if settling { &[] } else { &self.sinks },
             candidates: &candidates,
             interrupt: Some(&self.interrupt),
         });

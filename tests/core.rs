@@ -790,10 +790,9 @@ fn every_runtime_parameter_at_its_range_ends_runs() {
     );
 }
 
-/// `dfsph_linear_solver = auto` runs relaxed Jacobi while it converges in a few
-/// iterations, keeps it through a step at the cap (a spike), hands over to the two-level solve
-/// once its iterations, averaged over about 32 steps, pass half a low cap, and starts again from
-/// Jacobi on a reset.
+/// `dfsph_linear_solver = auto` runs relaxed Jacobi while it converges in a few iterations, hands
+/// over to the two-level solve once its iterations, averaged over about 32 steps, pass half a low
+/// cap, and starts again from Jacobi on a reset.
 #[test]
 fn the_auto_linear_solver_hands_over_when_jacobi_needs_many_iterations() {
     use sph_fluid::params::LinearSolver;

@@ -73,6 +73,17 @@ fn seed_method_runs_the_dam_break_with_its_neighbour_cap() {
     assert_eq!(r.nan_count, 0);
 }
 
+/// The DFSPH resting tank at H/dp = `res` with the parameter overrides `extra`, built (and
+/// settled, if `extra` asks for it) on the CPU.
+fn resting_tank(res: usize, extra: &[(&str, ParamValue)]) -> sph_fluid::Simulation {
+    let mut cfg = CaseConfig::new(Method::Dfsph, res);
+    cfg.extra = extra
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    cfg.simulation(hydrostatic::scene(&cfg)).expect("builds")
+}
+
 /// The resting column's pressure from step to step, and the density iterations against the
 /// resolution (issue 13): the bottom layer's mean pressure stays within 5 % of ρ0 g (H − z̄) at every
 /// step from 0.1 s to 0.3 s, no solve stops at its cap there, and the mean density iterations at
@@ -83,12 +94,7 @@ fn seed_method_runs_the_dam_break_with_its_neighbour_cap() {
 /// 0.1 s on, every step's bottom pressure is within 5 % of ρ0 g (H − z) and no solve stops at its
 /// cap. Returns the mean density iterations per step.
 fn resting_column(res: usize, extra: &[(&str, ParamValue)]) -> f64 {
-    let mut cfg = CaseConfig::new(Method::Dfsph, res);
-    cfg.extra = extra
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.clone()))
-        .collect();
-    let mut sim = cfg.simulation(hydrostatic::scene(&cfg)).expect("builds");
+    let mut sim = resting_tank(res, extra);
     let dp = hydrostatic::HEIGHT / res as f64;
     let (rho0, g) = (1000.0, 9.81);
     let (mut its, mut steps, mut worst) = (0u64, 0u64, 0.0f64);
@@ -188,12 +194,7 @@ fn a_resting_column_holds_its_pressure_at_every_step_and_resolution() {
 /// The speeds of the resting tank at H/dp = `res` over its last 0.5 s to `t_end`: (RMS over the
 /// particles and those steps, the largest at the end) over √(gH).
 fn resting_speeds(res: usize, extra: &[(&str, ParamValue)], t_end: f64) -> (f64, f64) {
-    let mut cfg = CaseConfig::new(Method::Dfsph, res);
-    cfg.extra = extra
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.clone()))
-        .collect();
-    let mut sim = cfg.simulation(hydrostatic::scene(&cfg)).expect("builds");
+    let mut sim = resting_tank(res, extra);
     assert_eq!(sim.time(), 0.0, "the settle phase leaves the clock at 0");
     assert_eq!(
         sim.steps(),
