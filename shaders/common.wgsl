@@ -87,6 +87,7 @@ struct GpuParams {
     c_accept: f32,       // coarse residual above which the correction is dropped (physics::COARSE_ACCEPT)
     surf_grad: f32,      // free-surface gradient threshold (physics::SURFACE_GRADIENT)
     surf_nbr: u32,       // free-surface neighbour threshold (physics::SURFACE_MIN_NEIGHBORS)
+    contact_gap: f32,    // wall contact gap (m, physics::WALL_CONTACT_GAP * dp)
 }
 
 // One level of the multi-level scan. Rust twin: gpu::layout::ScanParams.
@@ -122,6 +123,7 @@ struct Control {
     a_max_bits: u32,     // bit pattern of the largest |a| (WCSPH)
     meas_err: f32,       // measured mean compression at the start of the step (fraction)
     meas_max_bits: u32,  // bit pattern of the largest measured compression
+    contacts: u32,       // wall contacts (velocities limited before a wall)
 }
 
 // Word indices of Control, for stages that view it as array<atomic<u32>>.
@@ -136,6 +138,7 @@ const CTRL_NONFINITE: u32 = 13u;
 const CTRL_VMAX: u32 = 14u;
 const CTRL_AMAX: u32 = 15u;
 const CTRL_MEASMAX: u32 = 17u;
+const CTRL_CONTACTS: u32 = 18u;
 
 // Elements one `reduce` workgroup sums (256 threads x 8).
 const REDUCE_ELEMS: u32 = 2048u;
@@ -166,6 +169,35 @@ fn sdf(o: Obstacle, p: vec3<f32>) -> f32 {
         return length(max(q, vec3<f32>(0.0))) + min(max3(q), 0.0);
     }
     return length(p - o.a.xyz) - o.a.w;
+}
+
+// Outward unit normal of the surface of obstacle o nearest to p (scene.rs Obstacle::normal).
+fn sdf_normal(o: Obstacle, p: vec3<f32>) -> vec3<f32> {
+    if (o.kind == 0u) {
+        let lo = o.a.xyz;
+        let hi = o.b.xyz;
+        let r = p - (lo + hi) * 0.5;
+        let q = abs(r) - (hi - lo) * 0.5;
+        let s = select(vec3<f32>(1.0), vec3<f32>(-1.0), r < vec3<f32>(0.0));
+        let outside = max(q, vec3<f32>(0.0));
+        if (max3(outside) > 0.0) {
+            return s * outside / length(outside);
+        }
+        var n = vec3<f32>(0.0);
+        if (q.x >= q.y && q.x >= q.z) {
+            n.x = s.x;
+        } else if (q.y >= q.z) {
+            n.y = s.y;
+        } else {
+            n.z = s.z;
+        }
+        return n;
+    }
+    let d = p - o.a.xyz;
+    if (length(d) > 0.0) {
+        return normalize(d);
+    }
+    return vec3<f32>(0.0, 0.0, 1.0);
 }
 
 // Linear thread id of a (x, y) dispatch of WG-wide groups.

@@ -3,14 +3,17 @@
 // phase's damping, 0 after it); for DFSPH the kick is fused with the density
 // solve's warm start (kappa *= dens_warm, pr = kappa / rho, own index, as cpu/mod.rs does right
 // after the kick).
-// DRIFT: the optional speed clamp, x += dt v, then the escape guard: outside the domain box or
-// inside an obstacle, project back onto the surface and remove the outward velocity; each
-// correction is counted (ctrl.escapes, ctrl.clamps: integer atomics, exact).
+// DRIFT: the optional speed clamp, the wall contact (the velocity into a wall face or an
+// obstacle limited so that the particle stops g.contact_gap from it), x += dt v, then the escape
+// guard: outside the domain box or inside an obstacle, project back onto the surface and remove
+// the outward velocity; each is counted (ctrl.escapes, ctrl.clamps, ctrl.contacts: integer
+// atomics, exact).
 // Reads: u, obstacles, accel. Writes: warm.x (kick), vel, pos (xyz; w kept), flags, s.z, ctrl.
 // CPU twin: cpu::integrate.
 
 const ESCAPED: u32 = 1u;
 const CLAMPED: u32 = 2u;
+const CONTACT: u32 = 4u;
 
 const GUARD_PASSES: u32 = 4u;
 
@@ -18,6 +21,40 @@ struct PushOut {
     y: vec3<f32>,
     n: vec3<f32>,
     hit: bool,
+}
+
+// The wall contact (integrate.rs contact): limits v so that after dt the centre stays gap from
+// each face of [lo, hi] and each obstacle, v_n >= -max(d - gap, 0) / dt; true when it acted.
+fn contact(x: vec3<f32>, v: ptr<function, vec3<f32>>, dt: f32, gap: f32, lo: vec3<f32>, hi: vec3<f32>) -> bool {
+    var hit = false;
+    var w = *v;
+    for (var a = 0u; a < 3u; a++) {
+        let low = -max(x[a] - lo[a] - gap, 0.0) / dt;
+        let high = max(hi[a] - x[a] - gap, 0.0) / dt;
+        if (w[a] < low) {
+            w[a] = low;
+            hit = true;
+        } else if (w[a] > high) {
+            w[a] = high;
+            hit = true;
+        }
+    }
+    for (var k = 0u; k < g.n_obstacles; k++) {
+        let o = obstacles[k];
+        let d = sdf(o, x);
+        if (d < 0.0) {
+            continue;
+        }
+        let nrm = sdf_normal(o, x);
+        let low = -max(d - gap, 0.0) / dt;
+        let vn = dot(w, nrm);
+        if (vn < low) {
+            w += nrm * (low - vn);
+            hit = true;
+        }
+    }
+    *v = w;
+    return hit;
 }
 
 // If x is inside obstacle o: the nearest surface point inside the domain and the outward normal
@@ -172,9 +209,12 @@ particle!(main) {
             }
         }
         let p4 = pos[i];
-        var x = p4.xyz + v * dt;
         let lo = vec3<f32>(u.dmin_x, u.dmin_y, u.dmin_z);
         let hi = vec3<f32>(u.dmax_x, u.dmax_y, u.dmax_z);
+        if (contact(p4.xyz, &v, dt, g.contact_gap, lo, hi)) {
+            f |= CONTACT;
+        }
+        var x = p4.xyz + v * dt;
         // the domain and the obstacles, alternately, until both hold (integrate.rs GUARD_PASSES)
         for (var round = 0u; round < GUARD_PASSES; round++) {
             var moved = false;
@@ -211,6 +251,9 @@ particle!(main) {
         }
         if ((f & CLAMPED) != 0u) {
             atomicAdd(&ctrl[CTRL_CLAMPS], 1u);
+        }
+        if ((f & CONTACT) != 0u) {
+            atomicAdd(&ctrl[CTRL_CONTACTS], 1u);
         }
     }
     vel[i] = vec4<f32>(v, v4.w);

@@ -25,6 +25,8 @@ pub struct BackendReport {
     pub escapes: u32,
     /// Speed clamps.
     pub clamps: u32,
+    /// Wall contacts (velocities limited before a wall, stage `integrate`).
+    pub contacts: u32,
     /// Emitted.
     pub emitted: u32,
     /// Emitter candidates rejected.

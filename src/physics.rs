@@ -119,6 +119,14 @@ pub const SURFACE_GRADIENT: f32 = 0.5;
 /// Neighbours (fluid and wall) below which a particle counts as surface whatever its gradient.
 pub const SURFACE_MIN_NEIGHBORS: u32 = 12;
 
+/// The wall contact of stage `integrate` (in dp): before the drift, a particle's velocity into a
+/// wall face or an obstacle is limited so that its centre stops this far from the surface
+/// (vₙ ≥ −max(d − gap, 0)/dt, an inelastic contact; the tangential velocity is kept). Resting
+/// fluid sits at d = dp/2, where the pressure holds it; only fluid at zero pressure that would
+/// cross the face in one step (a film or a jet's tip, docs/solver) reaches the limit. Particles
+/// already closer keep their place but cannot approach further.
+pub const WALL_CONTACT_GAP: f32 = 0.1;
+
 /// An emitted particle's minimum distance from an existing one, in units of dp. At 0.7 a new
 /// layer could be placed into splash coming back from a wall, compressed on arrival: the state
 /// equation's energy of that overlap came out as speed (stress seeds 30980, WCSPH: kinetic energy

@@ -116,18 +116,39 @@ impl Obstacle {
         }
     }
 
-    /// Outward unit normal of the surface nearest to `p` (for the escape guard).
+    /// The outward unit normal of the surface nearest to `p`, in closed form: a box's face normal,
+    /// or towards `p` from its nearest point on an edge or corner; a sphere's radial direction
+    /// (+z at the centre). For the wall contact of stage `integrate`; WGSL twin `sdf_normal`.
     pub fn normal(&self, p: Vec3) -> Vec3 {
-        let e = 1e-4;
-        let g = Vec3::new(
-            self.sdf(p + Vec3::X * e) - self.sdf(p - Vec3::X * e),
-            self.sdf(p + Vec3::Y * e) - self.sdf(p - Vec3::Y * e),
-            self.sdf(p + Vec3::Z * e) - self.sdf(p - Vec3::Z * e),
-        );
-        if g.length() > 0.0 {
-            g.normalize()
-        } else {
-            Vec3::Z
+        match self {
+            Obstacle::Box { min, max } => {
+                let (lo, hi) = (v3(min), v3(max));
+                let r = p - (lo + hi) * 0.5;
+                let q = r.abs() - (hi - lo) * 0.5;
+                let s = Vec3::select(r.cmplt(Vec3::ZERO), -Vec3::ONE, Vec3::ONE);
+                let out = q.max(Vec3::ZERO);
+                if out.max_element() > 0.0 {
+                    return s * out / out.length();
+                }
+                let a = if q.x >= q.y && q.x >= q.z {
+                    0
+                } else if q.y >= q.z {
+                    1
+                } else {
+                    2
+                };
+                let mut n = Vec3::ZERO;
+                n[a] = s[a];
+                n
+            }
+            Obstacle::Sphere { center, .. } => {
+                let d = p - v3(center);
+                if d.length() > 0.0 {
+                    d.normalize()
+                } else {
+                    Vec3::Z
+                }
+            }
         }
     }
 

@@ -51,6 +51,9 @@ pub struct StepStats {
     pub escapes: u32,
     /// Speed-clamp activations in this step.
     pub speed_clamps: u32,
+    /// Wall contacts in this step: particles whose velocity into a wall or obstacle was limited
+    /// before the drift (`physics::WALL_CONTACT_GAP`; fluid at zero pressure reaching a wall).
+    pub wall_contacts: u32,
     /// Particles emitted in this step.
     pub emitted: u32,
     /// Particles removed by sinks in this step.
@@ -715,6 +718,7 @@ impl Simulation {
                     particles: self.backend.len(),
                     escapes: rep.escapes,
                     speed_clamps: rep.clamps,
+                    wall_contacts: rep.contacts,
                     emitted: rep.emitted,
                     sunk: rep.sunk,
                     emit_blocked: rep.emit_blocked,
@@ -797,6 +801,7 @@ impl Simulation {
         t.particles = st.particles;
         t.escapes += st.escapes;
         t.speed_clamps += st.speed_clamps;
+        t.wall_contacts += st.wall_contacts;
         t.emitted += st.emitted;
         t.sunk += st.sunk;
         t.emit_blocked += st.emit_blocked;

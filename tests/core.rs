@@ -852,3 +852,79 @@ fn the_auto_linear_solver_hands_over_when_jacobi_needs_many_iterations() {
         "a reset starts from Jacobi again"
     );
 }
+
+/// The wall contact of stage `integrate`: a particle that would cross a wall face or an obstacle
+/// in one step stops `gap` short of it with its tangential velocity kept; one already closer
+/// cannot approach but may leave; one far away is untouched; one inside an obstacle is left to
+/// the escape guard.
+#[test]
+fn the_wall_contact_stops_a_particle_short_of_a_wall() {
+    use sph_fluid::cpu::integrate::contact;
+    use sph_fluid::scene::Obstacle;
+    let walls = (Vec3::ZERO, Vec3::ONE);
+    let (dt, gap) = (0.01f32, 0.001f32);
+    let lands = |x: Vec3, v: Vec3| x + v * dt;
+    let close = |a: f32, b: f32| (a - b).abs() < 1e-5;
+
+    // the floor: 5 mm above it at 1 m/s down would end 5 mm below it
+    let x = Vec3::new(0.5, 0.5, 0.005);
+    let mut v = Vec3::new(0.5, -0.2, -1.0);
+    assert!(contact(x, &mut v, dt, gap, walls, &[]));
+    assert!(close(lands(x, v).z, gap), "stops at the gap: {v}");
+    assert_eq!((v.x, v.y), (0.5, -0.2), "the tangential velocity is kept");
+    // the ceiling and a side wall at once (an edge)
+    let x = Vec3::new(0.998, 0.5, 0.997);
+    let mut v = Vec3::new(1.0, 0.0, 1.0);
+    assert!(contact(x, &mut v, dt, gap, walls, &[]));
+    assert!(close(lands(x, v).x, 1.0 - gap) && close(lands(x, v).z, 1.0 - gap));
+    // within the gap already: no approach, leaving is free
+    let x = Vec3::new(0.5, 0.5, 0.0004);
+    let mut v = Vec3::new(0.0, 0.0, -1.0);
+    assert!(contact(x, &mut v, dt, gap, walls, &[]));
+    assert_eq!(v.z, 0.0);
+    let mut v = Vec3::new(0.0, 0.0, 1.0);
+    assert!(!contact(x, &mut v, dt, gap, walls, &[]));
+    // far from every wall, or slow enough: untouched
+    let mut v = Vec3::new(3.0, -3.0, 3.0);
+    assert!(!contact(Vec3::splat(0.5), &mut v, dt, gap, walls, &[]));
+    let mut v = Vec3::new(0.0, 0.0, -0.3);
+    assert!(!contact(
+        Vec3::new(0.5, 0.5, 0.005),
+        &mut v,
+        dt,
+        gap,
+        walls,
+        &[]
+    ));
+
+    // a sphere, approached along its normal and obliquely
+    let ball = [Obstacle::Sphere {
+        center: [0.5, 0.5, 0.5],
+        radius: 0.1,
+    }];
+    let x = Vec3::new(0.5, 0.5, 0.605);
+    let mut v = Vec3::new(0.2, 0.0, -1.0);
+    assert!(contact(x, &mut v, dt, gap, walls, &ball));
+    assert!(close(v.z, -(0.005 - gap) / dt) && v.x == 0.2);
+    // a box's edge, approached diagonally: the normal points from the edge to the particle
+    let block = [Obstacle::Box {
+        min: [0.4, 0.0, 0.0],
+        max: [0.6, 1.0, 0.2],
+    }];
+    let x = Vec3::new(0.3, 0.5, 0.3);
+    let mut v = Vec3::new(10.0, 0.0, -10.0);
+    assert!(contact(x, &mut v, dt, gap, walls, &block));
+    let nrm = Vec3::new(-1.0, 0.0, 1.0).normalize();
+    let d = (x - Vec3::new(0.4, 0.5, 0.2)).length();
+    assert!(close(v.dot(nrm), -(d - gap) / dt), "{v}");
+    // inside the box: the guard's business
+    let mut v = Vec3::new(0.0, 0.0, -1.0);
+    assert!(!contact(
+        Vec3::new(0.5, 0.5, 0.1),
+        &mut v,
+        dt,
+        gap,
+        walls,
+        &block
+    ));
+}

@@ -122,7 +122,8 @@ fn gpu_params_layout_matches_wgsl() {
             c_tol,
             c_accept,
             surf_grad,
-            surf_nbr
+            surf_nbr,
+            contact_gap
         ]
     );
     check("GpuParams", std::mem::size_of::<GpuParams>(), rust);
@@ -150,7 +151,8 @@ fn control_layout_matches_wgsl() {
             v_max_bits,
             a_max_bits,
             meas_err,
-            meas_max_bits
+            meas_max_bits,
+            contacts
         ]
     );
     check("Control", std::mem::size_of::<Control>(), rust);

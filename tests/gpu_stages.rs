@@ -11,6 +11,7 @@ use glam::Vec4;
 use sph_fluid::Method;
 use sph_fluid::backend::{Backend, BackendReport, Statics};
 use sph_fluid::cpu::common::{Ctx, Set};
+use sph_fluid::cpu::integrate;
 use sph_fluid::cpu::{self, CpuSolver};
 use sph_fluid::gpu::GpuSolver;
 use sph_fluid::gpu::layout::{self, Control};
@@ -19,6 +20,7 @@ use sph_fluid::params::LinearSolver;
 use sph_fluid::particles::Particles;
 use sph_fluid::physics;
 use sph_fluid::recipe::{Features, Pass, Phase, Solve, Total};
+use sph_fluid::scene::Obstacle;
 use sph_fluid::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
 use sph_fluid::validate::{CaseConfig, dam_break};
 
@@ -34,8 +36,13 @@ struct Fx {
 /// A dam break (a/dp = 12) advanced 15 CPU steps, the GPU solver built on the same state, and
 /// the CPU grid + density of the next step.
 fn fixture(method: Method, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
+    fixture_of(dam_break::scene(&CaseConfig::new(method, 12)), tweak)
+}
+
+/// [`fixture`] on any scene.
+fn fixture_of(scene: sph_fluid::Scene, tweak: impl FnOnce(&mut SimUniforms)) -> Option<Fx> {
     let c = ctx()?;
-    let (sim, statics, p) = setup(dam_break::scene(&CaseConfig::new(method, 12)));
+    let (sim, statics, p) = setup(scene);
     let mut cpu = CpuSolver::new(&statics, p);
     let dt = (sim.adaptive_dt()).min(1e-3) as f32;
     let mut u = sim.uniforms(dt);
@@ -739,7 +746,7 @@ fn seed_forces_matches_cpu() {
 
 /// Integrates the sorted state with accelerations `acc(i)` on both sides: the CPU once per entry
 /// of `flags`, the GPU once per entry of `pipes`; compares positions and velocities
-/// (`{tag}_pos`, `{tag}_vel`) and the escape/clamp flags, and returns the CPU's flags.
+/// (`{tag}_pos`, `{tag}_vel`) and the escape/clamp/contact flags, and returns the CPU's flags.
 fn integrate_case(
     mut fx: Fx,
     tag: &str,
@@ -770,8 +777,13 @@ fn integrate_case(
     let vel_tag = format!("{tag}_vel");
     assert_close(&vel_tag, &xyz(&gv), &xyz(&vel[..n]), STAGE_REL_TOL);
     let gf: Vec<u32> = fx.gpu.read("flags", n).expect("GPU buffer I/O");
-    assert_eq!(gf, out[..n].to_vec(), "escape/clamp flags");
+    assert_eq!(gf, out[..n].to_vec(), "escape/clamp/contact flags");
     out
+}
+
+/// How many of `flags` carry `bit`.
+fn with_bit(flags: &[u32], bit: u32) -> usize {
+    flags.iter().filter(|&&f| f & bit != 0).count()
 }
 
 #[test]
@@ -792,8 +804,49 @@ fn integrate_matches_cpu() {
         &[Pipe::IntegrateKick, Pipe::IntegrateDrift],
     );
     assert!(
-        flags.iter().any(|&f| f != 0),
-        "the guard should fire in this test"
+        with_bit(&flags, integrate::CONTACT) > 0 && with_bit(&flags, integrate::CLAMPED) > 0,
+        "the wall contact and the speed clamp should fire in this test"
+    );
+}
+
+/// The wall contact and the escape guard against a box and a sphere obstacle in the column's
+/// way: the column thrown at them at 3 m/s with a step of 10 ms (3 cm per step would carry its
+/// front through the box).
+#[test]
+fn integrate_contact_with_obstacles_matches_cpu() {
+    let a = dam_break::A;
+    let mut scene = dam_break::scene(&CaseConfig::new(Method::Wcsph, 12));
+    let w = scene.file.domain.max[1];
+    scene.file.obstacles = vec![
+        Obstacle::Box {
+            min: [1.2 * a, -0.1, 0.0],
+            max: [1.5 * a, w + 0.1, 0.6 * a],
+        },
+        Obstacle::Sphere {
+            center: [1.4 * a, 0.5 * w, 1.3 * a],
+            radius: 0.3 * a,
+        },
+    ];
+    let scene = sph_fluid::Scene::build(scene.file, Some(scene.params)).expect("scene");
+    let Some(fx) = fixture_of(scene, |u| {
+        u.flags = FLAG_ACCEL;
+        u.dt = 0.01;
+    }) else {
+        return;
+    };
+    let flags = integrate_case(
+        fx,
+        "integrate_obstacles",
+        // along +x and upwards, so that no domain wall is within reach: every contact is an
+        // obstacle's
+        |i| Vec4::new(300.0, 0.0, (i % 5) as f32 * 10.0, 0.0),
+        &[FLAG_KICK | FLAG_ACCEL, FLAG_DRIFT],
+        &[Pipe::IntegrateKick, Pipe::IntegrateDrift],
+    );
+    let contacts = with_bit(&flags, integrate::CONTACT);
+    assert!(
+        contacts > 20,
+        "the contact should hold the column's front, got {contacts}"
     );
 }
 

@@ -1,10 +1,12 @@
 //! Stage `integrate`: semi-implicit Euler in two halves selected by the uniform flags.
 //! KICK: vᵢ ← (vᵢ + dt (g + aᵢ)) / (1 + c dt) (aᵢ only when a non-pressure pass ran; c the settle
-//! phase's damping, 0 after it). DRIFT: the optional speed clamp,
-//! xᵢ += dt vᵢ, then the escape guard: a particle outside the domain box, or inside an obstacle,
-//! is projected back onto the surface and its outward velocity removed; each correction is counted.
+//! phase's damping, 0 after it). DRIFT: the optional speed clamp, the wall contact ([`contact`]:
+//! the velocity into a wall face or an obstacle is limited so that the particle stops
+//! `physics::WALL_CONTACT_GAP` dp from it), xᵢ += dt vᵢ, then the escape guard: a particle
+//! outside the domain box, or inside an obstacle, is projected back onto the surface and its
+//! outward velocity removed. Each contact and each correction is counted.
 //! Mirrors `shaders/integrate.wgsl`. Reads `accel`, obstacles; writes `vel`, `pos`, `flags`
-//! (bit 0: escape corrected, bit 1: speed clamped).
+//! (bit 0: escape corrected, bit 1: speed clamped, bit 2: wall contact).
 
 use crate::scene::Obstacle;
 use crate::uniforms::{FLAG_ACCEL, FLAG_DRIFT, FLAG_KICK, SimUniforms};
@@ -15,6 +17,8 @@ use rayon::prelude::*;
 pub const ESCAPED: u32 = 1;
 /// Bit in `flags`: the speed clamp fired.
 pub const CLAMPED: u32 = 2;
+/// Bit in `flags`: the wall contact limited the velocity.
+pub const CONTACT: u32 = 4;
 
 /// The stage for `i < u.n`.
 pub fn integrate(
@@ -29,6 +33,7 @@ pub fn integrate(
     let dt = u.dt;
     let gr = u.gravity();
     let (lo, hi) = (u.dmin(), u.dmax());
+    let gap = crate::physics::WALL_CONTACT_GAP * u.dp;
     vel[..n]
         .par_iter_mut()
         .zip(pos[..n].par_iter_mut())
@@ -52,6 +57,9 @@ pub fn integrate(
                         v *= u.max_speed / s;
                         f |= CLAMPED;
                     }
+                }
+                if contact(x4.truncate(), &mut v, dt, gap, (lo, hi), obstacles) {
+                    f |= CONTACT;
                 }
                 let mut x = x4.truncate() + v * dt;
                 // the domain and the obstacles, alternately, until both hold (an obstacle may
@@ -89,6 +97,48 @@ pub fn integrate(
             *v4 = v.extend(0.0);
             *fl = f;
         });
+}
+
+/// The wall contact of a particle at `x` with velocity `v`, before a drift of `dt`: the velocity
+/// into each face of the domain `(lo, hi)` and each obstacle is limited so that the particle's
+/// centre stops `gap` from it, vₙ ≥ −max(d − gap, 0)/dt (d the distance to the face, or the
+/// obstacle's signed distance along its outward normal). Only the normal component changes: an
+/// inelastic contact. A particle already inside an obstacle is left to the escape guard. Returns
+/// whether it acted.
+pub fn contact(
+    x: Vec3,
+    v: &mut Vec3,
+    dt: f32,
+    gap: f32,
+    (lo, hi): (Vec3, Vec3),
+    obstacles: &[Obstacle],
+) -> bool {
+    let mut hit = false;
+    for a in 0..3 {
+        let low = -(x[a] - lo[a] - gap).max(0.0) / dt;
+        let high = (hi[a] - x[a] - gap).max(0.0) / dt;
+        if v[a] < low {
+            v[a] = low;
+            hit = true;
+        } else if v[a] > high {
+            v[a] = high;
+            hit = true;
+        }
+    }
+    for o in obstacles {
+        let d = o.sdf(x);
+        if d < 0.0 {
+            continue;
+        }
+        let nrm = o.normal(x);
+        let low = -(d - gap).max(0.0) / dt;
+        let vn = v.dot(nrm);
+        if vn < low {
+            *v += nrm * (low - vn);
+            hit = true;
+        }
+    }
+    hit
 }
 
 /// Rounds of domain clamp + obstacle push-out the guard may take.

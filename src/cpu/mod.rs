@@ -528,6 +528,7 @@ impl CpuSolver {
             let count = |bit| self.flags[..n].iter().filter(|&&f| f & bit != 0).count() as u32;
             rep.escapes = count(integrate::ESCAPED);
             rep.clamps = count(integrate::CLAMPED);
+            rep.contacts = count(integrate::CONTACT);
         }
     }
 }

@@ -10,7 +10,7 @@ use crate::physics::Lattice;
 use crate::physics::{
     CHEBYSHEV_DELAY, COARSE_ACCEPT, COARSE_TOL, DENSITY_WARM_START, DIVERGENCE_WARM_START,
     EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, SURFACE_GRADIENT,
-    SURFACE_MIN_NEIGHBORS, alpha_eps, c_visc, visc_eta2,
+    SURFACE_MIN_NEIGHBORS, WALL_CONTACT_GAP, alpha_eps, c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
 use crate::uniforms::SimUniforms;
@@ -94,6 +94,8 @@ pub struct GpuParams {
     pub surf_grad: f32,
     /// The free-surface neighbour threshold (`physics::SURFACE_MIN_NEIGHBORS`).
     pub surf_nbr: u32,
+    /// The wall contact's gap (m, `physics::WALL_CONTACT_GAP` dp).
+    pub contact_gap: f32,
 }
 
 /// One unit of the 64-bit fixed-point sums that assemble the coarse operator on the GPU. Each
@@ -171,6 +173,7 @@ impl GpuParams {
             c_accept: COARSE_ACCEPT as f32,
             surf_grad: SURFACE_GRADIENT,
             surf_nbr: SURFACE_MIN_NEIGHBORS,
+            contact_gap: WALL_CONTACT_GAP * u.dp,
         }
     }
 }
@@ -216,6 +219,8 @@ pub struct Control {
     pub meas_err: f32,
     /// Bits of the largest measured compression.
     pub meas_max_bits: u32,
+    /// Wall contacts.
+    pub contacts: u32,
 }
 
 /// The coarse solve's scalars at the start of `cvec`'s tail (`N_SCALARS` in coarse.wgsl),

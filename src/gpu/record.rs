@@ -575,6 +575,7 @@ impl GpuSolver {
             div_err: f64::from(c.div_err),
             escapes: c.escapes,
             clamps: c.clamps,
+            contacts: c.contacts,
             emitted: c.emitted,
             emit_blocked: c.emit_blocked + dropped,
             sunk: c.sunk,

@@ -237,6 +237,8 @@ pub fn diagnostics(s: &Snapshot, stamp: Time, node: &str) -> DiagnosticArray {
                     format!("{:.4}", s.last.measured_density_error_max_pct),
                 ),
                 kv("cap_hits", s.cap_hits.to_string()),
+                kv("escapes", s.escapes.to_string()),
+                kv("wall_contacts", s.wall_contacts.to_string()),
                 kv("solver", s.solver.clone()),
                 kv("linear_solver", s.linear_solver.clone()),
             ],

@@ -71,6 +71,10 @@ pub struct Snapshot {
     pub sunk: u64,
     /// DFSPH solves that stopped at the iteration cap unconverged, since start or reset.
     pub cap_hits: u64,
+    /// Escape-guard corrections since start or reset (healthy: 0).
+    pub escapes: u64,
+    /// Wall contacts (velocities limited before a wall) since start or reset.
+    pub wall_contacts: u64,
     /// Particle capacity.
     pub capacity: usize,
     /// Requested simulated seconds per wall second.
@@ -281,6 +285,8 @@ impl Loop {
             emitted: u64::from(self.sim.totals.emitted),
             sunk: u64::from(self.sim.totals.sunk),
             cap_hits: u64::from(self.sim.totals.cap_hits),
+            escapes: u64::from(self.sim.totals.escapes),
+            wall_contacts: u64::from(self.sim.totals.wall_contacts),
             capacity: self.sim.scene().capacity,
             time_scale,
             realtime_factor: if self.paused {

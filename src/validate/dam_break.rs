@@ -51,6 +51,9 @@ pub struct DamResult {
     pub mass_loss_pct: f64,
     /// Escape-guard corrections.
     pub escaped: u64,
+    /// Wall contacts: velocities limited before a wall (`StepStats::wall_contacts`), summed
+    /// over the steps.
+    pub wall_contacts: u64,
     /// Particles.
     pub particles: usize,
     /// Steps.
@@ -172,6 +175,7 @@ pub fn run(cfg: &CaseConfig) -> Result<(DamResult, Simulation), crate::solver::S
         height_error_mean_pct: 100.0 * hsum / hn.max(1) as f64,
         mass_loss_pct: 100.0 * (n0 as f64 - sim.len() as f64) / n0 as f64,
         escaped: t.escapes as u64,
+        wall_contacts: u64::from(t.wall_contacts),
         particles: n0,
         steps: sim.steps(),
         nan_count: t.rollbacks as u64,

@@ -28,6 +28,8 @@ pub struct HydroResult {
     pub surface_drift_pct: f64,
     /// Escape-guard corrections over the run.
     pub boundary_corrections: u64,
+    /// Wall contacts over the run (`StepStats::wall_contacts`).
+    pub wall_contacts: u64,
     /// NaN/Inf rollbacks over the run.
     pub nan_count: u64,
     /// Particles.
@@ -173,6 +175,7 @@ pub fn measure(sim: &mut Simulation) -> HydroResult {
         residual_speed_ratio: vmax / (g * HEIGHT).sqrt(),
         surface_drift_pct: 100.0 * (top + 0.5 * dp - HEIGHT) / HEIGHT,
         boundary_corrections: t.escapes as u64,
+        wall_contacts: u64::from(t.wall_contacts),
         nan_count: t.rollbacks as u64,
         particles: n,
         steps,

@@ -100,7 +100,8 @@ st = diags[-1][1].status[0] if diags and diags[-1][1].status else None
 check(st is not None and st.name == f"{NODE.strip('/')}: solver" and st.hardware_id == "cpu",
       f"diagnostic status name/hardware ({st and st.name!r})")
 keys = {kv.key: kv.value for kv in st.values} if st else {}
-check({"sim_time_s", "steps", "particles", "realtime_factor", "cap_hits", "measured_density_error_pct",
+check({"sim_time_s", "steps", "particles", "realtime_factor", "cap_hits", "escapes", "wall_contacts",
+       "measured_density_error_pct",
        "measured_density_error_max_pct"} <= set(keys), f"diagnostic values ({sorted(keys)})")
 check(st is not None and st.level in (b"\x00", b"\x01", 0, 1), f"level OK or WARN ({st and st.level!r}: {st and st.message})")
 node.destroy_node()
