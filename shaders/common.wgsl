@@ -87,7 +87,7 @@ struct GpuParams {
     c_accept: f32,       // coarse residual above which the correction is dropped (physics::COARSE_ACCEPT)
     surf_grad: f32,      // free-surface gradient threshold (physics::SURFACE_GRADIENT)
     surf_nbr: u32,       // free-surface neighbour threshold (physics::SURFACE_MIN_NEIGHBORS)
-    contact_gap: f32,    // wall contact gap (m, physics::WALL_CONTACT_GAP * dp)
+    contact_gap: f32,    // wall contact gap (m, SimUniforms::contact_gap; < 0: none, the seed)
 }
 
 // One level of the multi-level scan. Rust twin: gpu::layout::ScanParams.

@@ -211,7 +211,7 @@ particle!(main) {
         let p4 = pos[i];
         let lo = vec3<f32>(u.dmin_x, u.dmin_y, u.dmin_z);
         let hi = vec3<f32>(u.dmax_x, u.dmax_y, u.dmax_z);
-        if (contact(p4.xyz, &v, dt, g.contact_gap, lo, hi)) {
+        if (g.contact_gap >= 0.0 && contact(p4.xyz, &v, dt, g.contact_gap, lo, hi)) {
             f |= CONTACT;
         }
         var x = p4.xyz + v * dt;

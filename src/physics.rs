@@ -124,7 +124,8 @@ pub const SURFACE_MIN_NEIGHBORS: u32 = 12;
 /// (vₙ ≥ −max(d − gap, 0)/dt, an inelastic contact; the tangential velocity is kept). Resting
 /// fluid sits at d = dp/2, where the pressure holds it; only fluid at zero pressure that would
 /// cross the face in one step (a film or a jet's tip, docs/solver) reaches the limit. Particles
-/// already closer keep their place but cannot approach further.
+/// already closer keep their place but cannot approach further. DFSPH and WCSPH only
+/// (`SimUniforms::contact_gap`).
 pub const WALL_CONTACT_GAP: f32 = 0.1;
 
 /// An emitted particle's minimum distance from an existing one, in units of dp. At 0.7 a new

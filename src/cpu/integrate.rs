@@ -33,7 +33,7 @@ pub fn integrate(
     let dt = u.dt;
     let gr = u.gravity();
     let (lo, hi) = (u.dmin(), u.dmax());
-    let gap = crate::physics::WALL_CONTACT_GAP * u.dp;
+    let gap = u.contact_gap();
     vel[..n]
         .par_iter_mut()
         .zip(pos[..n].par_iter_mut())
@@ -58,7 +58,9 @@ pub fn integrate(
                         f |= CLAMPED;
                     }
                 }
-                if contact(x4.truncate(), &mut v, dt, gap, (lo, hi), obstacles) {
+                if let Some(gap) = gap
+                    && contact(x4.truncate(), &mut v, dt, gap, (lo, hi), obstacles)
+                {
                     f |= CONTACT;
                 }
                 let mut x = x4.truncate() + v * dt;

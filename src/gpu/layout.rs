@@ -10,7 +10,7 @@ use crate::physics::Lattice;
 use crate::physics::{
     CHEBYSHEV_DELAY, COARSE_ACCEPT, COARSE_TOL, DENSITY_WARM_START, DIVERGENCE_WARM_START,
     EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, SURFACE_GRADIENT,
-    SURFACE_MIN_NEIGHBORS, WALL_CONTACT_GAP, alpha_eps, c_visc, visc_eta2,
+    SURFACE_MIN_NEIGHBORS, alpha_eps, c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
 use crate::uniforms::SimUniforms;
@@ -94,7 +94,7 @@ pub struct GpuParams {
     pub surf_grad: f32,
     /// The free-surface neighbour threshold (`physics::SURFACE_MIN_NEIGHBORS`).
     pub surf_nbr: u32,
-    /// The wall contact's gap (m, `physics::WALL_CONTACT_GAP` dp).
+    /// The wall contact's gap (m, `SimUniforms::contact_gap`; negative: no contact).
     pub contact_gap: f32,
 }
 
@@ -173,7 +173,7 @@ impl GpuParams {
             c_accept: COARSE_ACCEPT as f32,
             surf_grad: SURFACE_GRADIENT,
             surf_nbr: SURFACE_MIN_NEIGHBORS,
-            contact_gap: WALL_CONTACT_GAP * u.dp,
+            contact_gap: u.contact_gap().unwrap_or(-1.0),
         }
     }
 }
