@@ -8,6 +8,7 @@
 #   AB_SOLVERS=dfsph AB_LINEAR=twolevel AB_SIZES=100000,300000 bash .ci/device/gpu.sh ab
 #   bash .ci/device/gpu.sh hydro           # the resting tank on the GPU at H/dp = 24 and 48, 2 s
 #   bash .ci/device/gpu.sh dam             # the dam break on the GPU at a/dp = 40
+#   DAM_RES="20 40 80" DAM_FIXED_NU=1 bash .ci/device/gpu.sh dam   # and at a fixed viscosity
 #   bash .ci/device/gpu.sh developed       # DFSPH and WCSPH at 100k and 1M, a dam break from 0.3 s
 #   HYDRO_SOLVERS=twolevel bash .ci/device/gpu.sh hydro      # the two-level solve on the GPU
 #   HYDRO_SOLVERS=twolevel HYDRO_RES=48 HYDRO_SETTLE=1 bash .ci/device/gpu.sh hydro  # settled first
@@ -102,10 +103,18 @@ for part in "$@"; do
             done
         done ;;
     dam)
-        # the dam break on the GPU at a/dp = 40 (issue 13: the front error falls with resolution)
-        timeout "${DAM_T:-200}" $B validate dam-break --backend gpu --resolution 40 --json \
-            > "$W/dam_gpu_40.json" 2> "$W/dam_gpu_40.err"
-        stamp "dam 40 rc=$?"; cat "$W/dam_gpu_40.json" | tee -a "$L"; echo | tee -a "$L" ;;
+        # the dam break on the GPU (issue 13: the front error against resolution, the escapes);
+        # DAM_RES the a/dp values (default 40); DAM_FIXED_NU=1 also runs each at the artificial
+        # viscosity of a/dp 20's default (alpha = 0.05 a/dp / 20), files ending in _fixednu
+        for res in ${DAM_RES:-40}; do
+            for nu in "" ${DAM_FIXED_NU:+fixednu}; do
+                f="$W/dam_gpu_$res${nu:+_$nu}"
+                av=$(awk -v r="$res" 'BEGIN { print 0.05 * r / 20 }')
+                timeout "${DAM_T:-200}" $B validate dam-break --backend gpu --resolution "$res" \
+                    ${nu:+--set artificial_viscosity=$av} --json > "$f.json" 2> "$f.err"
+                stamp "dam $res ${nu:+alpha $av }rc=$?"; cat "$f.json" | tee -a "$L"; echo | tee -a "$L"
+            done
+        done ;;
     developed)
         # issue 13's benchmark: ms per step, iterations, measured error and the real-time factor
         # of a developed dam break (timed from 0.3 s simulated), DFSPH at its default tolerance
