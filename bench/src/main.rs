@@ -725,7 +725,7 @@ fn stress(
         println!("{}", serde_json::to_string(&sum)?);
     } else {
         println!(
-            "stress ({}): {} cases, {} failures, {} steps; worst: {} non-finite, {:.4} dp outside the domain, {:.4} dp inside obstacles, density {:.3}..{:.3} rho0, kinetic energy {:.3} x budget; {} escape corrections, {} rollbacks",
+            "stress ({}): {} cases, {} failures, {} steps; worst: {} non-finite, {:.4} dp outside the domain, {:.4} dp inside obstacles, density {:.3}..{:.3} rho0, kinetic energy {:.3} x budget; {} escape corrections, {} wall contacts, {} rollbacks",
             name,
             sum.cases,
             sum.failures,
@@ -737,6 +737,7 @@ fn stress(
             sum.worst.density_ratio_max,
             sum.worst.energy_ratio,
             sum.escapes,
+            sum.wall_contacts,
             sum.rollbacks
         );
     }

@@ -132,6 +132,8 @@ pub struct CaseResult {
     pub worst: Worst,
     /// Escape-guard corrections.
     pub escapes: u64,
+    /// Wall contacts (velocities limited before a wall).
+    pub wall_contacts: u64,
     /// NaN rollbacks.
     pub rollbacks: u64,
     /// Particles emitted.
@@ -148,6 +150,7 @@ impl CaseResult {
             steps: 0,
             worst: Worst::new(),
             escapes: 0,
+            wall_contacts: 0,
             rollbacks: 0,
             emitted: 0,
             failures: Vec::new(),
@@ -172,6 +175,8 @@ pub struct Summary {
     pub worst: Worst,
     /// Escape-guard corrections over all cases.
     pub escapes: u64,
+    /// Wall contacts over all cases.
+    pub wall_contacts: u64,
     /// NaN rollbacks over all cases.
     pub rollbacks: u64,
 }
@@ -576,6 +581,7 @@ pub fn run_case(
         };
         res.steps += 1;
         res.escapes += st.escapes as u64;
+        res.wall_contacts += u64::from(st.wall_contacts);
         res.rollbacks += st.rollbacks as u64;
         res.emitted += st.emitted as u64;
         if st.emitted > 0 {
@@ -694,6 +700,7 @@ pub fn summarize(backend: &str, results: &[CaseResult]) -> Summary {
         steps: results.iter().map(|r| r.steps).sum(),
         worst,
         escapes: results.iter().map(|r| r.escapes).sum(),
+        wall_contacts: results.iter().map(|r| r.wall_contacts).sum(),
         rollbacks: results.iter().map(|r| r.rollbacks).sum(),
     }
 }
