@@ -102,7 +102,7 @@ impl SimUniforms {
     /// and WCSPH; `None` for the seed method, which keeps the 2016 project's guard alone so that
     /// it stays the baseline it was.
     pub fn contact_gap(&self) -> Option<f32> {
-        (self.method != 2).then(|| crate::physics::WALL_CONTACT_GAP * self.dp)
+        (self.method != 2).then_some(crate::physics::WALL_CONTACT_GAP * self.dp)
     }
     /// Gravity.
     pub fn gravity(&self) -> Vec3 {
