@@ -28,6 +28,7 @@
 //! plots are the `sph_bench` package of the workspace (`bench/`), which depends on it.
 
 pub mod backend;
+pub mod bodies;
 pub mod choice;
 pub mod cpu;
 pub mod emit;

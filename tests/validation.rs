@@ -3,7 +3,7 @@
 //! higher resolution).
 
 mod common;
-use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
+use sph_fluid::validate::{CaseConfig, archimedes, dam_break, hydrostatic};
 use sph_fluid::{Method, ParamValue};
 
 #[test]
@@ -23,6 +23,25 @@ fn hydrostatic_dfsph_low_resolution() {
     );
     assert_eq!(r.boundary_corrections, 0);
     assert_eq!(r.nan_count, 0);
+}
+
+/// Archimedes at CI resolution (H/dp = 12, 1 s): the fluid's force on a box held fixed in the
+/// resting tank is ρ0 g V upwards within 5 % (measured 2.6 %; the goal of 2 % is not met,
+/// docs/bodies.md) and has no horizontal part beyond 1 % of it. A box sampled with its high faces
+/// a layer short (what a 0.01 dp shrink did) read +27 % and 68 % sideways.
+#[test]
+fn a_submerged_box_feels_its_buoyancy() {
+    let (r, _) = archimedes::run(&CaseConfig::new(Method::Dfsph, 12), 1.0).expect("runs");
+    eprintln!("{r:?}");
+    assert!(
+        r.buoyancy_error_pct.abs() <= 5.0,
+        "buoyancy {:?} N against {} N",
+        r.force,
+        r.expected_force_z
+    );
+    assert!(r.horizontal_pct <= 1.0, "sideways {:?} N", r.force);
+    assert!(r.frames >= 50, "{} frames averaged", r.frames);
+    assert_eq!((r.escaped, r.nan_count), (0, 0));
 }
 
 #[test]

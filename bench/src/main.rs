@@ -17,7 +17,7 @@ use sph_bench::render::{self, ColorBy, RenderOptions};
 use sph_bench::{pareto, stress};
 use sph_fluid::choice::BackendChoice;
 use sph_fluid::params::{FluidParams, ParamRange, ParamValue};
-use sph_fluid::validate::{CaseConfig, dam_break, hydrostatic};
+use sph_fluid::validate::{CaseConfig, archimedes, dam_break, hydrostatic};
 use sph_fluid::{Method, Scene, Simulation};
 use std::time::Instant;
 
@@ -38,6 +38,8 @@ struct Cli {
 enum Case {
     Hydrostatic,
     DamBreak,
+    /// A box held fixed, fully submerged in the resting tank: the fluid's force on it.
+    Archimedes,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -87,7 +89,7 @@ enum Cmd {
         /// Any other parameter, as name=value (repeatable), e.g. --set viscosity=1e-4.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
-        /// Simulated time for the hydrostatic case (s).
+        /// Simulated time for the hydrostatic and Archimedes cases (s).
         #[arg(long, default_value_t = hydrostatic::DURATION)]
         duration: f64,
         /// Print one JSON object.
@@ -359,6 +361,7 @@ fn main() -> Result<()> {
             let res = resolution.unwrap_or(match case {
                 Case::Hydrostatic => 16,
                 Case::DamBreak => 16,
+                Case::Archimedes => 20,
             });
             let extra = set
                 .iter()
@@ -398,6 +401,17 @@ fn main() -> Result<()> {
                     let pass = check(&targets);
                     (serde_json::to_value(&r)?, targets, pass)
                 }
+                Case::Archimedes => {
+                    let (r, sim) = archimedes::run(&cfg, duration)?;
+                    final_sim = Some(sim);
+                    let targets = vec![
+                        ("buoyancy_error_abs_pct", r.buoyancy_error_pct.abs(), 2.0),
+                        ("horizontal_pct", r.horizontal_pct, 1.0),
+                        ("nan_count", r.nan_count as f64, 0.0),
+                    ];
+                    let pass = check(&targets);
+                    (serde_json::to_value(&r)?, targets, pass)
+                }
                 Case::DamBreak => {
                     let (r, _) = dam_break::run(&cfg)?;
                     let targets = vec![
@@ -416,7 +430,7 @@ fn main() -> Result<()> {
                     ..RenderOptions::default()
                 };
                 match (case, final_sim) {
-                    (Case::Hydrostatic, Some(mut sim)) => {
+                    (Case::Hydrostatic | Case::Archimedes, Some(mut sim)) => {
                         let opt = RenderOptions {
                             title: format!(
                                 "hydrostatic ({}, H/dp = {res}) at t = {:.2} s",
@@ -450,6 +464,7 @@ fn main() -> Result<()> {
             let name = match case {
                 Case::Hydrostatic => "hydrostatic",
                 Case::DamBreak => "dam-break",
+                Case::Archimedes => "archimedes",
             };
             if json {
                 let mut obj = json!({

@@ -543,20 +543,29 @@ fn mean(err: &[f32], n: usize) -> f64 {
 
 /// Sorts boundary positions by cell (stable) and returns them with their `cell_start`.
 pub fn sort_boundary(grid: &crate::grid::Grid, boundary: &[Vec3]) -> (Vec<Vec4>, Vec<u32>) {
+    let (order, start) = cell_order(grid, boundary);
+    let sorted = order
+        .iter()
+        .map(|&i| boundary[i as usize].extend(0.0))
+        .collect();
+    (sorted, start)
+}
+
+/// The stable cell order of `pos` (stages `cell_id`, `cell_range`, `sort`): `order[j]` is the
+/// index of the j-th point in cell order, and `start` the `cell_start` of that order.
+pub fn cell_order(grid: &crate::grid::Grid, pos: &[Vec3]) -> (Vec<u32>, Vec<u32>) {
     let nc = grid.num_cells() as usize;
-    let nb = boundary.len();
-    let u = grid_uniforms(grid, nb);
-    let pos: Vec<Vec4> = boundary.iter().map(|p| p.extend(0.0)).collect();
-    let mut cell = vec![0u32; nb];
-    cell_id::cell_id(&u, &pos, &mut cell);
+    let n = pos.len();
+    let u = grid_uniforms(grid, n);
+    let p4: Vec<Vec4> = pos.iter().map(|p| p.extend(0.0)).collect();
+    let mut cell = vec![0u32; n];
+    cell_id::cell_id(&u, &p4, &mut cell);
     let mut start = vec![0u32; nc + 1];
     cell_range::cell_range(&u, &cell, &mut start);
     let mut cursor = vec![0u32; nc + 1];
-    let mut order = vec![0u32; nb];
+    let mut order = vec![0u32; n];
     sort::sort(&u, &cell, &start, &mut cursor, &mut order);
-    let mut sorted = vec![Vec4::ZERO; nb];
-    reorder::gather(&u, &order, &pos, &mut sorted);
-    (sorted, start)
+    (order, start)
 }
 
 impl Backend for CpuSolver {

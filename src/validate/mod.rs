@@ -2,6 +2,7 @@
 //! cases"): the hydrostatic tank and the Martin & Moyce (1952) dam break. The experimental tables
 //! are compiled in from `src/validate/data/`.
 
+pub mod archimedes;
 pub mod dam_break;
 pub mod hydrostatic;
 
