@@ -87,7 +87,8 @@ struct GpuParams {
     c_accept: f32,       // coarse residual above which the correction is dropped (physics::COARSE_ACCEPT)
     surf_grad: f32,      // free-surface gradient threshold (physics::SURFACE_GRADIENT)
     surf_nbr: u32,       // free-surface neighbour threshold (physics::SURFACE_MIN_NEIGHBORS)
-    contact_gap: f32,    // wall contact gap (m, SimUniforms::contact_gap; < 0: none, the seed)
+    contact_gap: f32,    // wall contact gap (m, physics::wall_contact; < 0: none, the seed)
+    contact_reach: f32,  // distance from a face within which it acts (m, physics::wall_contact)
 }
 
 // One level of the multi-level scan. Rust twin: gpu::layout::ScanParams.

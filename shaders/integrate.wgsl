@@ -23,38 +23,50 @@ struct PushOut {
     hit: bool,
 }
 
-// The wall contact (integrate.rs contact): limits v so that after dt the centre stays gap from
-// each face of [lo, hi] and each obstacle, v_n >= -max(d - gap, 0) / dt; true when it acted.
-fn contact(x: vec3<f32>, v: ptr<function, vec3<f32>>, dt: f32, gap: f32, lo: vec3<f32>, hi: vec3<f32>) -> bool {
-    var hit = false;
+// The wall contact (integrate.rs contact): limits the drift u so that after dt the centre stays
+// gap from each face of [lo, hi] and each obstacle within reach, u_n >= -max(d - gap, 0) / dt,
+// and removes a limited particle's velocity into the face (*v); hit when it acted.
+struct Contact {
+    u: vec3<f32>,
+    hit: bool,
+}
+
+fn contact(x: vec3<f32>, v: ptr<function, vec3<f32>>, dt: f32, gap: f32, lo: vec3<f32>, hi: vec3<f32>) -> Contact {
+    var c: Contact;
+    c.u = *v;
+    c.hit = false;
     var w = *v;
+    let reach = g.contact_reach;
     for (var a = 0u; a < 3u; a++) {
         let low = -max(x[a] - lo[a] - gap, 0.0) / dt;
         let high = max(hi[a] - x[a] - gap, 0.0) / dt;
-        if (w[a] < low) {
-            w[a] = low;
-            hit = true;
-        } else if (w[a] > high) {
-            w[a] = high;
-            hit = true;
+        if (x[a] - lo[a] < reach && c.u[a] < low) {
+            c.u[a] = low;
+            w[a] = 0.0;
+            c.hit = true;
+        } else if (hi[a] - x[a] < reach && c.u[a] > high) {
+            c.u[a] = high;
+            w[a] = 0.0;
+            c.hit = true;
         }
     }
     for (var k = 0u; k < g.n_obstacles; k++) {
         let o = obstacles[k];
         let d = sdf(o, x);
-        if (d < 0.0) {
+        if (d < 0.0 || d >= reach) {
             continue;
         }
         let nrm = sdf_normal(o, x);
         let low = -max(d - gap, 0.0) / dt;
-        let vn = dot(w, nrm);
-        if (vn < low) {
-            w += nrm * (low - vn);
-            hit = true;
+        let un = dot(c.u, nrm);
+        if (un < low) {
+            c.u += nrm * (low - un);
+            w -= nrm * min(dot(w, nrm), 0.0);
+            c.hit = true;
         }
     }
     *v = w;
-    return hit;
+    return c;
 }
 
 // If x is inside obstacle o: the nearest surface point inside the domain and the outward normal
@@ -211,10 +223,15 @@ particle!(main) {
         let p4 = pos[i];
         let lo = vec3<f32>(u.dmin_x, u.dmin_y, u.dmin_z);
         let hi = vec3<f32>(u.dmax_x, u.dmax_y, u.dmax_z);
-        if (g.contact_gap >= 0.0 && contact(p4.xyz, &v, dt, g.contact_gap, lo, hi)) {
-            f |= CONTACT;
+        var drift = v;
+        if (g.contact_gap >= 0.0) {
+            let c = contact(p4.xyz, &v, dt, g.contact_gap, lo, hi);
+            if (c.hit) {
+                drift = c.u;
+                f |= CONTACT;
+            }
         }
-        var x = p4.xyz + v * dt;
+        var x = p4.xyz + drift * dt;
         // the domain and the obstacles, alternately, until both hold (integrate.rs GUARD_PASSES)
         for (var round = 0u; round < GUARD_PASSES; round++) {
             var moved = false;

@@ -48,8 +48,7 @@ pub fn wrenches(frame: &Frame, statics: &Statics, params: &FluidParams) -> Vec<W
     let k = CubicSpline::new(h);
     let m = (params.rest_density * params.particle_spacing.powi(3)) as f32;
     let rho0 = params.rest_density as f32;
-    let g = params.gravity_vec();
-    let grav = Vec3::new(g.x as f32, g.y as f32, g.z as f32);
+    let grav = params.gravity_vec();
     let n = frame.n;
     let pos: Vec<glam::Vec3> = frame.pos[..n].iter().map(|p| p.truncate()).collect();
     let (order, start) = crate::cpu::cell_order(&statics.grid, &pos);

@@ -125,8 +125,23 @@ pub const SURFACE_MIN_NEIGHBORS: u32 = 12;
 /// fluid sits at d = dp/2, where the pressure holds it; only fluid at zero pressure that would
 /// cross the face in one step (a film or a jet's tip, docs/solver) reaches the limit. Particles
 /// already closer keep their place but cannot approach further. DFSPH and WCSPH only
-/// (`SimUniforms::contact_gap`).
+/// ([`wall_contact_gap`]).
 pub const WALL_CONTACT_GAP: f32 = 0.1;
+
+/// How far from a face the wall contact acts (in dp): less than the dp/2 at which resting fluid
+/// sits, so that only fluid already closer than a resting layer (a film, a jet's tip: the dam
+/// break's escapes started 0.04–0.15 dp from the face) is held. A particle farther away that
+/// crosses in one step is left to the escape guard, and counted there. With a reach of 2 or
+/// 0.45 dp, DFSPH at a forced dt of 0.1 s (`core::every_runtime_parameter_at_its_range_ends_runs`)
+/// stacked the resting layers at the gap and diverged at every retry; at 0.3 it runs.
+pub const WALL_CONTACT_REACH: f32 = 0.3;
+
+/// The wall contact of stage `integrate` under `u`, (gap, reach) in m: [`WALL_CONTACT_GAP`] and
+/// [`WALL_CONTACT_REACH`] dp for DFSPH and WCSPH; `None` for the seed method, which keeps the
+/// 2016 project's guard alone so that it stays the baseline it was.
+pub fn wall_contact(u: &SimUniforms) -> Option<(f32, f32)> {
+    (u.method != 2).then_some((WALL_CONTACT_GAP * u.dp, WALL_CONTACT_REACH * u.dp))
+}
 
 /// An emitted particle's minimum distance from an existing one, in units of dp. At 0.7 a new
 /// layer could be placed into splash coming back from a wall, compressed on arrival: the state

@@ -404,11 +404,11 @@ impl Scene {
                     format!("the block is thinner than one particle spacing ({dp} m)"),
                 ));
             }
+            // a block may touch an obstacle on the lattice (its particles dp/2 from the face):
+            // the slack keeps f32 rounding of that exact contact from reading as an overlap
+            let clear = ((0.5 - CELL_SLACK) * dp) as f32;
             for (j, o) in file.obstacles.iter().enumerate() {
-                if positions[before..]
-                    .iter()
-                    .any(|p| o.sdf(*p) < 0.5 * dp as f32)
-                {
+                if positions[before..].iter().any(|p| o.sdf(*p) < clear) {
                     return Err(invalid(&key, format!("overlaps obstacles[{j}]")));
                 }
             }

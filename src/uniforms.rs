@@ -98,12 +98,6 @@ impl SimUniforms {
             dims: glam::UVec3::new(self.nx, self.ny, self.nz),
         }
     }
-    /// The wall contact's gap of stage `integrate` (m): `physics::WALL_CONTACT_GAP` dp for DFSPH
-    /// and WCSPH; `None` for the seed method, which keeps the 2016 project's guard alone so that
-    /// it stays the baseline it was.
-    pub fn contact_gap(&self) -> Option<f32> {
-        (self.method != 2).then_some(crate::physics::WALL_CONTACT_GAP * self.dp)
-    }
     /// Gravity.
     pub fn gravity(&self) -> Vec3 {
         Vec3::new(self.g_x, self.g_y, self.g_z)

@@ -854,77 +854,74 @@ fn the_auto_linear_solver_hands_over_when_jacobi_needs_many_iterations() {
 }
 
 /// The wall contact of stage `integrate`: a particle that would cross a wall face or an obstacle
-/// in one step stops `gap` short of it with its tangential velocity kept; one already closer
-/// cannot approach but may leave; one far away is untouched; one inside an obstacle is left to
-/// the escape guard.
+/// in one step drifts only to `gap` short of it and keeps no velocity into it, its tangential
+/// velocity kept; one already closer cannot approach but may leave; one far away or beyond the
+/// contact's reach is untouched; one inside an obstacle is left to the escape guard.
 #[test]
 fn the_wall_contact_stops_a_particle_short_of_a_wall() {
     use sph_fluid::cpu::integrate::contact;
     use sph_fluid::scene::Obstacle;
     let walls = (Vec3::ZERO, Vec3::ONE);
-    let (dt, gap) = (0.01f32, 0.001f32);
-    let lands = |x: Vec3, v: Vec3| x + v * dt;
+    let (dt, gap) = (0.01f32, (0.001f32, 0.01f32));
     let close = |a: f32, b: f32| (a - b).abs() < 1e-5;
 
     // the floor: 5 mm above it at 1 m/s down would end 5 mm below it
     let x = Vec3::new(0.5, 0.5, 0.005);
     let mut v = Vec3::new(0.5, -0.2, -1.0);
-    assert!(contact(x, &mut v, dt, gap, walls, &[]));
-    assert!(close(lands(x, v).z, gap), "stops at the gap: {v}");
-    assert_eq!((v.x, v.y), (0.5, -0.2), "the tangential velocity is kept");
+    let u = contact(x, &mut v, dt, gap, walls, &[]).expect("acts");
+    assert!(close((x + u * dt).z, gap.0), "drifts to the gap: {u}");
+    assert_eq!((u.x, u.y), (0.5, -0.2), "the tangential drift is kept");
+    assert_eq!(v, Vec3::new(0.5, -0.2, 0.0), "and stops there");
     // the ceiling and a side wall at once (an edge)
     let x = Vec3::new(0.998, 0.5, 0.997);
     let mut v = Vec3::new(1.0, 0.0, 1.0);
-    assert!(contact(x, &mut v, dt, gap, walls, &[]));
-    assert!(close(lands(x, v).x, 1.0 - gap) && close(lands(x, v).z, 1.0 - gap));
+    let u = contact(x, &mut v, dt, gap, walls, &[]).expect("acts");
+    let y = x + u * dt;
+    assert!(close(y.x, 1.0 - gap.0) && close(y.z, 1.0 - gap.0), "{y}");
+    assert_eq!(v, Vec3::ZERO);
     // within the gap already: no approach, leaving is free
     let x = Vec3::new(0.5, 0.5, 0.0004);
     let mut v = Vec3::new(0.0, 0.0, -1.0);
-    assert!(contact(x, &mut v, dt, gap, walls, &[]));
-    assert_eq!(v.z, 0.0);
+    let u = contact(x, &mut v, dt, gap, walls, &[]).expect("acts");
+    assert_eq!((u.z, v.z), (0.0, 0.0));
     let mut v = Vec3::new(0.0, 0.0, 1.0);
-    assert!(!contact(x, &mut v, dt, gap, walls, &[]));
+    assert_eq!(contact(x, &mut v, dt, gap, walls, &[]), None);
     // far from every wall, or slow enough: untouched
     let mut v = Vec3::new(3.0, -3.0, 3.0);
-    assert!(!contact(Vec3::splat(0.5), &mut v, dt, gap, walls, &[]));
+    assert_eq!(contact(Vec3::splat(0.5), &mut v, dt, gap, walls, &[]), None);
     let mut v = Vec3::new(0.0, 0.0, -0.3);
-    assert!(!contact(
-        Vec3::new(0.5, 0.5, 0.005),
-        &mut v,
-        dt,
-        gap,
-        walls,
-        &[]
-    ));
+    assert_eq!(
+        contact(Vec3::new(0.5, 0.5, 0.005), &mut v, dt, gap, walls, &[]),
+        None
+    );
+    assert_eq!(v, Vec3::new(0.0, 0.0, -0.3));
 
-    // a sphere, approached along its normal and obliquely
+    // a sphere, approached along its normal with a tangential part
     let ball = [Obstacle::Sphere {
         center: [0.5, 0.5, 0.5],
         radius: 0.1,
     }];
     let x = Vec3::new(0.5, 0.5, 0.605);
     let mut v = Vec3::new(0.2, 0.0, -1.0);
-    assert!(contact(x, &mut v, dt, gap, walls, &ball));
-    assert!(close(v.z, -(0.005 - gap) / dt) && v.x == 0.2);
+    let u = contact(x, &mut v, dt, gap, walls, &ball).expect("acts");
+    assert!(close(u.z, -(0.005 - gap.0) / dt) && u.x == 0.2, "{u}");
+    assert_eq!(v, Vec3::new(0.2, 0.0, 0.0));
     // a box's edge, approached diagonally: the normal points from the edge to the particle
     let block = [Obstacle::Box {
         min: [0.4, 0.0, 0.0],
         max: [0.6, 1.0, 0.2],
     }];
-    let x = Vec3::new(0.3, 0.5, 0.3);
-    let mut v = Vec3::new(10.0, 0.0, -10.0);
-    assert!(contact(x, &mut v, dt, gap, walls, &block));
+    let x = Vec3::new(0.395, 0.5, 0.205);
+    let mut v = Vec3::new(1.0, 0.0, -1.0);
+    let u = contact(x, &mut v, dt, gap, walls, &block).expect("acts");
     let nrm = Vec3::new(-1.0, 0.0, 1.0).normalize();
     let d = (x - Vec3::new(0.4, 0.5, 0.2)).length();
-    assert!(close(v.dot(nrm), -(d - gap) / dt), "{v}");
+    assert!(close(u.dot(nrm), -(d - gap.0) / dt), "{u}");
+    assert!(v.dot(nrm).abs() < 1e-5, "no velocity into the edge: {v}");
     // inside the box: the guard's business
     let mut v = Vec3::new(0.0, 0.0, -1.0);
-    assert!(!contact(
-        Vec3::new(0.5, 0.5, 0.1),
-        &mut v,
-        dt,
-        gap,
-        walls,
-        &block
-    ));
+    assert_eq!(
+        contact(Vec3::new(0.5, 0.5, 0.1), &mut v, dt, gap, walls, &block),
+        None
+    );
 }

@@ -123,7 +123,8 @@ fn gpu_params_layout_matches_wgsl() {
             c_accept,
             surf_grad,
             surf_nbr,
-            contact_gap
+            contact_gap,
+            contact_reach
         ]
     );
     check("GpuParams", std::mem::size_of::<GpuParams>(), rust);

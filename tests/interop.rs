@@ -159,6 +159,24 @@ fn fill_levels_of_the_scenes_regions() {
     );
 }
 
+/// `fluid/bodies/obstacle_0/wrench` for a box under water (the shipped buoyancy.yaml): the
+/// buoyancy, with the cloud's frame and stamp.
+#[test]
+fn a_submerged_box_reports_its_wrench() {
+    case(
+        127,
+        "test_wrench.py",
+        "/sph_fluid",
+        &[
+            "--scene",
+            "launch_scripts/scenes/buoyancy.yaml",
+            "--ros-args",
+            "-p",
+            "particle_spacing:=0.02",
+        ],
+    );
+}
+
 /// `cloud_mode = surface`: the free surface only, and the switch at run time.
 #[test]
 fn a_surface_cloud_of_the_default_scene() {

@@ -394,6 +394,17 @@ fn standard_twins_match_installed_msgs() {
     );
     twin!(share.join("rosgraph_msgs/msg/Clock.msg"), 0, msgs::Clock);
     twin!(
+        share.join("geometry_msgs/msg/Vector3.msg"),
+        0,
+        msgs::Vector3
+    );
+    twin!(share.join("geometry_msgs/msg/Wrench.msg"), 0, msgs::Wrench);
+    twin!(
+        share.join("geometry_msgs/msg/WrenchStamped.msg"),
+        0,
+        msgs::WrenchStamped
+    );
+    twin!(
         share.join("diagnostic_msgs/msg/KeyValue.msg"),
         0,
         msgs::KeyValue

@@ -67,7 +67,12 @@ fn bad_overrides_fail_before_dds() {
 #[test]
 fn scenes_in_launch_scripts_load() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/launch_scripts/scenes");
-    for f in ["dam_break.yaml", "nozzle_fill.yaml", "obstacles.yaml"] {
+    for f in [
+        "dam_break.yaml",
+        "nozzle_fill.yaml",
+        "obstacles.yaml",
+        "buoyancy.yaml",
+    ] {
         let path = format!("{dir}/{f}");
         let cfg = node::configure(vec!["--scene".into(), path.clone()])
             .unwrap_or_else(|e| panic!("{path}: {e}"));

@@ -1,8 +1,9 @@
 //! Stage `integrate`: semi-implicit Euler in two halves selected by the uniform flags.
 //! KICK: vᵢ ← (vᵢ + dt (g + aᵢ)) / (1 + c dt) (aᵢ only when a non-pressure pass ran; c the settle
 //! phase's damping, 0 after it). DRIFT: the optional speed clamp, the wall contact ([`contact`]:
-//! the velocity into a wall face or an obstacle is limited so that the particle stops
-//! `physics::WALL_CONTACT_GAP` dp from it), xᵢ += dt vᵢ, then the escape guard: a particle
+//! the drift into a wall face or an obstacle is limited so that the particle stops
+//! `physics::WALL_CONTACT_GAP` dp from it, and then keeps no velocity into it), xᵢ += dt uᵢ,
+//! then the escape guard: a particle
 //! outside the domain box, or inside an obstacle, is projected back onto the surface and its
 //! outward velocity removed. Each contact and each correction is counted.
 //! Mirrors `shaders/integrate.wgsl`. Reads `accel`, obstacles; writes `vel`, `pos`, `flags`
@@ -33,7 +34,7 @@ pub fn integrate(
     let dt = u.dt;
     let gr = u.gravity();
     let (lo, hi) = (u.dmin(), u.dmax());
-    let gap = u.contact_gap();
+    let wall = crate::physics::wall_contact(u);
     vel[..n]
         .par_iter_mut()
         .zip(pos[..n].par_iter_mut())
@@ -58,12 +59,14 @@ pub fn integrate(
                         f |= CLAMPED;
                     }
                 }
-                if let Some(gap) = gap
-                    && contact(x4.truncate(), &mut v, dt, gap, (lo, hi), obstacles)
+                let mut drift = v;
+                if let Some(gr) = wall
+                    && let Some(u) = contact(x4.truncate(), &mut v, dt, gr, (lo, hi), obstacles)
                 {
+                    drift = u;
                     f |= CONTACT;
                 }
-                let mut x = x4.truncate() + v * dt;
+                let mut x = x4.truncate() + drift * dt;
                 // the domain and the obstacles, alternately, until both hold (an obstacle may
                 // touch or cross a wall)
                 for _ in 0..GUARD_PASSES {
@@ -101,46 +104,52 @@ pub fn integrate(
         });
 }
 
-/// The wall contact of a particle at `x` with velocity `v`, before a drift of `dt`: the velocity
+/// The wall contact of a particle at `x` with velocity `v`, before a drift of `dt`. The drift
 /// into each face of the domain `(lo, hi)` and each obstacle is limited so that the particle's
-/// centre stops `gap` from it, vₙ ≥ −max(d − gap, 0)/dt (d the distance to the face, or the
-/// obstacle's signed distance along its outward normal). Only the normal component changes: an
-/// inelastic contact. A particle already inside an obstacle is left to the escape guard. Returns
-/// whether it acted.
+/// centre stops `gap` from it: uₙ ≥ −max(d − gap, 0)/dt (d the distance to the face, or the
+/// obstacle's signed distance along its outward normal). A particle so limited arrives at the
+/// gap and stays: its velocity keeps no normal part towards the face, an inelastic contact; the
+/// tangential part is kept. A particle already inside an obstacle, or `reach` or farther from a
+/// face, is left to the escape guard. Returns the drift velocity u when the contact acted (`v`
+/// then holds the velocity after it).
 pub fn contact(
     x: Vec3,
     v: &mut Vec3,
     dt: f32,
-    gap: f32,
+    (gap, reach): (f32, f32),
     (lo, hi): (Vec3, Vec3),
     obstacles: &[Obstacle],
-) -> bool {
+) -> Option<Vec3> {
+    let mut u = *v;
     let mut hit = false;
     for a in 0..3 {
         let low = -(x[a] - lo[a] - gap).max(0.0) / dt;
         let high = (hi[a] - x[a] - gap).max(0.0) / dt;
-        if v[a] < low {
-            v[a] = low;
+        if x[a] - lo[a] < reach && u[a] < low {
+            u[a] = low;
+            v[a] = 0.0;
             hit = true;
-        } else if v[a] > high {
-            v[a] = high;
+        } else if hi[a] - x[a] < reach && u[a] > high {
+            u[a] = high;
+            v[a] = 0.0;
             hit = true;
         }
     }
     for o in obstacles {
         let d = o.sdf(x);
-        if d < 0.0 {
+        if !(0.0..reach).contains(&d) {
             continue;
         }
         let nrm = o.normal(x);
         let low = -(d - gap).max(0.0) / dt;
-        let vn = v.dot(nrm);
-        if vn < low {
-            *v += nrm * (low - vn);
+        let un = u.dot(nrm);
+        if un < low {
+            u += nrm * (low - un);
+            *v -= nrm * v.dot(nrm).min(0.0);
             hit = true;
         }
     }
-    hit
+    hit.then_some(u)
 }
 
 /// Rounds of domain clamp + obstacle push-out the guard may take.

@@ -94,8 +94,10 @@ pub struct GpuParams {
     pub surf_grad: f32,
     /// The free-surface neighbour threshold (`physics::SURFACE_MIN_NEIGHBORS`).
     pub surf_nbr: u32,
-    /// The wall contact's gap (m, `SimUniforms::contact_gap`; negative: no contact).
+    /// The wall contact's gap (m, `physics::wall_contact`; negative: no contact).
     pub contact_gap: f32,
+    /// The distance within which the wall contact acts (m, `physics::wall_contact`).
+    pub contact_reach: f32,
 }
 
 /// One unit of the 64-bit fixed-point sums that assemble the coarse operator on the GPU. Each
@@ -173,7 +175,8 @@ impl GpuParams {
             c_accept: COARSE_ACCEPT as f32,
             surf_grad: SURFACE_GRADIENT,
             surf_nbr: SURFACE_MIN_NEIGHBORS,
-            contact_gap: u.contact_gap().unwrap_or(-1.0),
+            contact_gap: crate::physics::wall_contact(u).map_or(-1.0, |w| w.0),
+            contact_reach: crate::physics::wall_contact(u).map_or(-1.0, |w| w.1),
         }
     }
 }

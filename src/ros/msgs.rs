@@ -100,6 +100,35 @@ pub struct PointCloud2 {
 impl Message for PointCloud2 {}
 
 // ---------------------------------------------------------------------------------------------
+// geometry_msgs
+// ---------------------------------------------------------------------------------------------
+
+/// geometry_msgs/msg/Vector3
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+impl Message for Vector3 {}
+
+/// geometry_msgs/msg/Wrench
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Wrench {
+    pub force: Vector3,
+    pub torque: Vector3,
+}
+impl Message for Wrench {}
+
+/// geometry_msgs/msg/WrenchStamped
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct WrenchStamped {
+    pub header: Header,
+    pub wrench: Wrench,
+}
+impl Message for WrenchStamped {}
+
+// ---------------------------------------------------------------------------------------------
 // std_srvs
 // ---------------------------------------------------------------------------------------------
 

@@ -21,7 +21,7 @@ use crate::ros::lifecycle::LifecycleServer;
 use crate::ros::msgs::{self, Header, Time};
 use crate::ros::parameters::{ParameterServer, ParameterServerOptions, SetupError};
 use crate::ros::point_cloud::{CloudField, build_cloud, voxel_cloud};
-use crate::ros::publishers::{Publishers, diagnostics, fill_levels_msg, stats_msg};
+use crate::ros::publishers::{Publishers, diagnostics, fill_levels_msg, stats_msg, wrench_msgs};
 use crate::ros::record::Recorder;
 use crate::ros::services::ControlServices;
 use crate::ros::solver_thread::{Command, Snapshot, SolverThread};
@@ -189,6 +189,8 @@ struct Frames {
     /// The scene's regions (`fluid/fill_levels`), the particle spacing (m) and the domain
     /// (min, max; the voxel lattice starts at its lower corner).
     regions: Vec<crate::regions::Region>,
+    /// The scene's obstacles (`fluid/bodies/obstacle_<i>/wrench`).
+    obstacles: Vec<crate::scene::Obstacle>,
     dp: f64,
     domain: ([f64; 3], [f64; 3]),
 }
@@ -239,9 +241,20 @@ impl Frames {
         }
     }
 
-    /// What planners read, with the cloud's header: the regions' fill levels (when the scene has
-    /// regions) and the voxels (while `voxel_size` > 0).
+    /// What planners and controllers read, with the cloud's header: the regions' fill levels
+    /// (when the scene has regions), the voxels (while `voxel_size` > 0) and the obstacles'
+    /// wrenches.
     fn publish_maps(&self, snap: &Snapshot, header: Header) {
+        for (p, m) in self
+            .pubs
+            .wrenches
+            .iter()
+            .zip(wrench_msgs(snap, &header, &self.obstacles))
+        {
+            if let Err(e) = p.publish(m) {
+                log::warn!("wrench publish: {e:?}");
+            }
+        }
         if let Some(p) = &self.pubs.fill_levels {
             let m = fill_levels_msg(snap, header.clone(), &self.regions, self.dp);
             if let Err(e) = p.publish(m) {
@@ -370,7 +383,9 @@ pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
     let regions = cfg.scene.file.regions.clone();
     let dp = cfg.scene.params.particle_spacing;
     let domain = (cfg.scene.file.domain.min, cfg.scene.file.domain.max);
-    let pubs = Publishers::create(&mut node, &cfg.ros, &ns, &settings, !regions.is_empty())?;
+    let obstacles = cfg.scene.file.obstacles.clone();
+    let outputs = (!regions.is_empty(), obstacles.len());
+    let pubs = Publishers::create(&mut node, &cfg.ros, &ns, &settings, outputs)?;
     let clock = NodeClock::default();
     clock.set_use_sim_time(settings.use_sim_time);
     if !settings.publish_clock {
@@ -433,6 +448,7 @@ pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
         warned_size: warned_size.is_some(),
         active,
         regions,
+        obstacles,
         dp,
         domain,
     };

@@ -1,6 +1,7 @@
 //! What the node publishes: the cloud (`fluid/particles`), `fluid/stats`, `/diagnostics`,
-//! (with `publish_clock`) `/clock` and (when the scene has regions) `fluid/fill_levels`, and the
-//! messages built from a solver [`Snapshot`].
+//! (with `publish_clock`) `/clock`, (when the scene has regions) `fluid/fill_levels`, (for each
+//! obstacle) `fluid/bodies/obstacle_<i>/wrench`, and the messages built from a solver
+//! [`Snapshot`].
 //!
 //! Reads: snapshots, settings. Writes: DDS.
 
@@ -13,7 +14,7 @@ use crate::ros::args::{RosArgs, resolve};
 use crate::ros::discovery::topic_name;
 use crate::ros::msgs::{
     self, DiagnosticArray, DiagnosticStatus, FillLevel, FillLevels, FluidStats, Header, KeyValue,
-    PointCloud2, Time,
+    PointCloud2, Time, Vector3, Wrench, WrenchStamped,
 };
 use crate::ros::node::{NodeError, dds};
 use crate::ros::solver_thread::Snapshot;
@@ -37,6 +38,13 @@ pub struct Publishers {
     pub fill_levels: Option<Publisher<FillLevels>>,
     /// `fluid/voxels` (published while `voxel_size` > 0).
     pub voxels: Publisher<PointCloud2>,
+    /// `fluid/bodies/obstacle_<i>/wrench`, one per obstacle of the scene, in its order.
+    pub wrenches: Vec<Publisher<WrenchStamped>>,
+}
+
+/// The wrench topic of obstacle `i` (its index in the scene's `obstacles`), before namespacing.
+pub fn wrench_topic(i: usize) -> String {
+    format!("fluid/bodies/obstacle_{i}/wrench")
 }
 
 fn publisher<M: ros2_client::Message>(
@@ -71,13 +79,13 @@ fn cloud_qos(settings: &NodeSettings) -> QosProfile {
 
 impl Publishers {
     /// Creates every publisher, with the command line's remaps under namespace `ns`;
-    /// `fluid/fill_levels` only when `regions` is true.
+    /// `fluid/fill_levels` only when `regions` is true, and one wrench topic per obstacle.
     pub fn create(
         node: &mut Node,
         ros: &RosArgs,
         ns: &str,
         settings: &NodeSettings,
-        regions: bool,
+        (regions, obstacles): (bool, usize),
     ) -> Result<Publishers, NodeError> {
         // Resolved here, absolute: ros2-client 0.12.1 resolves a relative name under the root
         // namespace to `//name`, which no ROS peer matches.
@@ -109,6 +117,13 @@ impl Publishers {
         } else {
             None
         };
+        let wrench_type = ("geometry_msgs", "WrenchStamped");
+        let wrenches = (0..obstacles)
+            .map(|i| {
+                let name = resolve(ros.remap(&wrench_topic(i), ns), ns);
+                publisher(node, &name, wrench_type, &stats_qos)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Publishers {
             cloud_name,
             stats_name,
@@ -118,6 +133,7 @@ impl Publishers {
             clock,
             fill_levels,
             voxels,
+            wrenches,
         })
     }
 }
@@ -176,6 +192,36 @@ pub fn fill_levels_msg(
             })
             .collect(),
     }
+}
+
+/// The `fluid/bodies/obstacle_<i>/wrench` messages of a snapshot, one per obstacle: the force
+/// (N) and torque (N·m) of the fluid on it, in the axes of `header.frame_id` (the world frame),
+/// the torque about that frame's origin as WrenchStamped expects (shifted from the obstacle's
+/// centre `c`: τ + c × F).
+pub fn wrench_msgs(
+    s: &Snapshot,
+    header: &Header,
+    obstacles: &[crate::scene::Obstacle],
+) -> Vec<WrenchStamped> {
+    let v = |a: glam::Vec3| Vector3 {
+        x: f64::from(a.x),
+        y: f64::from(a.y),
+        z: f64::from(a.z),
+    };
+    s.wrenches
+        .iter()
+        .zip(obstacles)
+        .map(|(w, o)| {
+            let c = crate::bodies::centre(o);
+            WrenchStamped {
+                header: header.clone(),
+                wrench: Wrench {
+                    force: v(w.force),
+                    torque: v(w.torque + c.cross(w.force)),
+                },
+            }
+        })
+        .collect()
 }
 
 /// The `/diagnostics` message of a snapshot.

@@ -75,6 +75,9 @@ pub struct Snapshot {
     pub escapes: u64,
     /// Wall contacts (velocities limited before a wall) since start or reset.
     pub wall_contacts: u64,
+    /// The fluid's force and torque on each of the scene's obstacles ([`crate::bodies`]), in
+    /// their order; empty without obstacles.
+    pub wrenches: Vec<crate::bodies::Wrench>,
     /// Particle capacity.
     pub capacity: usize,
     /// Requested simulated seconds per wall second.
@@ -279,8 +282,15 @@ impl Loop {
     fn publish(&mut self) {
         let p = self.sim.params();
         let (solver, viscosity, time_scale) = (p.solver.clone(), p.viscosity, p.time_scale);
+        let frame = self.sim.frame().clone();
+        let wrenches = if self.sim.statics().obstacles.is_empty() {
+            Vec::new()
+        } else {
+            crate::bodies::wrenches(&frame, self.sim.statics(), self.sim.params())
+        };
         let snap = Snapshot {
-            frame: self.sim.frame().clone(),
+            frame,
+            wrenches,
             last: self.last.clone(),
             emitted: u64::from(self.sim.totals.emitted),
             sunk: u64::from(self.sim.totals.sunk),
