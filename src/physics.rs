@@ -125,7 +125,7 @@ pub const SURFACE_MIN_NEIGHBORS: u32 = 12;
 /// fluid sits at d = dp/2, where the pressure holds it; only fluid at zero pressure that would
 /// cross the face in one step (a film or a jet's tip, docs/solver) reaches the limit. Particles
 /// already closer keep their place but cannot approach further. DFSPH and WCSPH only
-/// ([`wall_contact_gap`]).
+/// ([`wall_contact`]).
 pub const WALL_CONTACT_GAP: f32 = 0.1;
 
 /// How far from a face the wall contact acts (in dp): less than the dp/2 at which resting fluid
