@@ -80,9 +80,12 @@ pub fn wrenches(frame: &Frame, statics: &Statics, params: &FluidParams) -> Vec<W
         neighbors(&statics.grid, h, fluid, xk, |j, d, r| {
             let i = order[j] as usize;
             let rho = frame.density[i];
-            let pri = frame.pressure[i] / (rho * rho);
-            // ∇Wᵢₖ at x_i − x_k = −d
-            f += k.grad(-d, r) * (m * b.w * (pri + prk));
+            // a frame taken before the first step has no density yet
+            if rho > 0.0 {
+                let pri = frame.pressure[i] / (rho * rho);
+                // ∇Wᵢₖ at x_i − x_k = −d
+                f += k.grad(-d, r) * (m * b.w * (pri + prk));
+            }
         });
         let w = &mut out[owner];
         w.force += f;

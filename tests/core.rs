@@ -925,3 +925,24 @@ fn the_wall_contact_stops_a_particle_short_of_a_wall() {
         None
     );
 }
+
+/// The obstacles' wrenches of a frame taken before the first step (no density yet) are finite,
+/// and after a few steps of the shipped buoyancy scene the box is pushed up.
+#[test]
+fn obstacle_wrenches_are_finite_from_the_first_frame() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/launch_scripts/scenes/buoyancy.yaml"
+    );
+    let mut sim = Simulation::new(Scene::load(path).expect("buoyancy.yaml"));
+    let (statics, params) = (sim.statics().clone(), sim.params().clone());
+    let w = sph_fluid::bodies::wrenches(sim.frame(), &statics, &params);
+    assert_eq!(w.len(), 1);
+    assert!(w[0].force.is_finite() && w[0].torque.is_finite(), "{w:?}");
+    for _ in 0..3 {
+        sim.step().expect("a step");
+    }
+    sim.request_frame();
+    let w = sph_fluid::bodies::wrenches(sim.frame(), &statics, &params);
+    assert!(w[0].force.z > 0.0, "buoyancy points up: {w:?}");
+}
