@@ -3,11 +3,11 @@
 // phase's damping, 0 after it); for DFSPH the kick is fused with the density
 // solve's warm start (kappa *= dens_warm, pr = kappa / rho, own index, as cpu/mod.rs does right
 // after the kick).
-// DRIFT: the optional speed clamp, the wall contact (the velocity into a wall face or an
-// obstacle limited so that the particle stops g.contact_gap from it), x += dt v, then the escape
-// guard: outside the domain box or inside an obstacle, project back onto the surface and remove
-// the outward velocity; each is counted (ctrl.escapes, ctrl.clamps, ctrl.contacts: integer
-// atomics, exact).
+// DRIFT: the optional speed clamp, the wall contact (within g.contact_reach of a wall face or an
+// obstacle, the drift u into it limited so that the particle stops g.contact_gap from it),
+// x += dt u, then the escape guard: outside the domain box or inside an obstacle, project back
+// onto the surface and remove the outward velocity; each is counted (ctrl.escapes, ctrl.clamps,
+// ctrl.contacts: integer atomics, exact).
 // Reads: u, obstacles, accel. Writes: warm.x (kick), vel, pos (xyz; w kept), flags, s.z, ctrl.
 // CPU twin: cpu::integrate.
 
@@ -31,12 +31,11 @@ struct Contact {
     hit: bool,
 }
 
-fn contact(x: vec3<f32>, v: ptr<function, vec3<f32>>, dt: f32, gap: f32, lo: vec3<f32>, hi: vec3<f32>) -> Contact {
+fn contact(x: vec3<f32>, v: ptr<function, vec3<f32>>, dt: f32, gap: f32, reach: f32, lo: vec3<f32>, hi: vec3<f32>) -> Contact {
     var c: Contact;
     c.u = *v;
     c.hit = false;
     var w = *v;
-    let reach = g.contact_reach;
     for (var a = 0u; a < 3u; a++) {
         let low = -max(x[a] - lo[a] - gap, 0.0) / dt;
         let high = max(hi[a] - x[a] - gap, 0.0) / dt;
@@ -225,7 +224,7 @@ particle!(main) {
         let hi = vec3<f32>(u.dmax_x, u.dmax_y, u.dmax_z);
         var drift = v;
         if (g.contact_gap >= 0.0) {
-            let c = contact(p4.xyz, &v, dt, g.contact_gap, lo, hi);
+            let c = contact(p4.xyz, &v, dt, g.contact_gap, g.contact_reach, lo, hi);
             if (c.hit) {
                 drift = c.u;
                 f |= CONTACT;

@@ -50,9 +50,9 @@ pub fn wrenches(frame: &Frame, statics: &Statics, params: &FluidParams) -> Vec<W
     let rho0 = params.rest_density as f32;
     let grav = params.gravity_vec();
     let n = frame.n;
-    let pos: Vec<glam::Vec3> = frame.pos[..n].iter().map(|p| p.truncate()).collect();
+    let pos: Vec<Vec3> = frame.pos[..n].iter().map(|p| p.truncate()).collect();
     let (order, start) = crate::cpu::cell_order(&statics.grid, &pos);
-    let sorted: Vec<Vec4> = order.iter().map(|&i| pos[i as usize].extend(0.0)).collect();
+    let sorted: Vec<Vec4> = order.iter().map(|&i| frame.pos[i as usize]).collect();
     let fluid = Set {
         pos: &sorted,
         start: &start,
@@ -72,10 +72,7 @@ pub fn wrenches(frame: &Frame, statics: &Statics, params: &FluidParams) -> Vec<W
             sp += frame.pressure[i] * w;
             sr += d * (frame.density[i] * w);
         });
-        if sw <= 0.0 {
-            continue;
-        }
-        let prk = ((sp + grav.dot(sr)) / sw).max(0.0) / (rho0 * rho0);
+        let prk = crate::cpu::wall_pressure::extrapolated(sw, sp, sr, grav) / (rho0 * rho0);
         let mut f = Vec3::ZERO;
         neighbors(&statics.grid, h, fluid, xk, |j, d, r| {
             let i = order[j] as usize;

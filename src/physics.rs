@@ -119,13 +119,11 @@ pub const SURFACE_GRADIENT: f32 = 0.5;
 /// Neighbours (fluid and wall) below which a particle counts as surface whatever its gradient.
 pub const SURFACE_MIN_NEIGHBORS: u32 = 12;
 
-/// The wall contact of stage `integrate` (in dp): before the drift, a particle's velocity into a
-/// wall face or an obstacle is limited so that its centre stops this far from the surface
-/// (vₙ ≥ −max(d − gap, 0)/dt, an inelastic contact; the tangential velocity is kept). Resting
-/// fluid sits at d = dp/2, where the pressure holds it; only fluid at zero pressure that would
-/// cross the face in one step (a film or a jet's tip, docs/solver) reaches the limit. Particles
-/// already closer keep their place but cannot approach further. DFSPH and WCSPH only
-/// ([`wall_contact`]).
+/// The wall contact's gap of stage `integrate` (in dp): before the drift, a particle within
+/// [`WALL_CONTACT_REACH`] of a wall face or an obstacle drifts into it only so far that its
+/// centre stops this far from the surface (uₙ ≥ −max(d − gap, 0)/dt), and then keeps no velocity
+/// into it: an inelastic contact, the tangential velocity kept. Particles already closer keep
+/// their place but cannot approach further. DFSPH and WCSPH only ([`wall_contact`]).
 pub const WALL_CONTACT_GAP: f32 = 0.1;
 
 /// How far from a face the wall contact acts (in dp): less than the dp/2 at which resting fluid

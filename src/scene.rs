@@ -141,14 +141,7 @@ impl Obstacle {
                 n[a] = s[a];
                 n
             }
-            Obstacle::Sphere { center, .. } => {
-                let d = p - v3(center);
-                if d.length() > 0.0 {
-                    d.normalize()
-                } else {
-                    Vec3::Z
-                }
-            }
+            Obstacle::Sphere { center, .. } => (p - v3(center)).try_normalize().unwrap_or(Vec3::Z),
         }
     }
 

@@ -30,10 +30,17 @@ pub fn wall_pressure(ctx: &Ctx<'_>, prt: &[f32], density: &[f32], gravity: bool,
             sp += prt[f] * rho * rho * w;
             sr += d * (rho * w);
         });
-        *out = if sw > 0.0 {
-            ((sp + grav.dot(sr)) / sw).max(0.0) * inv_rho0_2
-        } else {
-            0.0
-        };
+        *out = extrapolated(sw, sp, sr, grav) * inv_rho0_2;
     });
+}
+
+/// A wall particle's pressure (Pa) from the sums over its fluid neighbours f: `sw` = Σ W,
+/// `sp` = Σ p_f W and `sr` = Σ ρ_f (x_k − x_f) W, with gravity `grav` (zero for none): the
+/// formula above, clamped at 0; 0 without neighbours. Also used by `bodies` on a frame.
+pub fn extrapolated(sw: f32, sp: f32, sr: Vec3, grav: Vec3) -> f32 {
+    if sw > 0.0 {
+        ((sp + grav.dot(sr)) / sw).max(0.0)
+    } else {
+        0.0
+    }
 }

@@ -137,6 +137,7 @@ impl GpuParams {
         let [poly6, spiky, visc_lap] = SeedKernels::new(h).constants();
         let cohesion = Cohesion::new(h);
         let lat = Lattice::of(&u.grid(), h);
+        let (contact_gap, contact_reach) = crate::physics::wall_contact(u).unwrap_or((-1.0, -1.0));
         GpuParams {
             n_candidates: counts.0,
             n_sinks: counts.1,
@@ -175,8 +176,8 @@ impl GpuParams {
             c_accept: COARSE_ACCEPT as f32,
             surf_grad: SURFACE_GRADIENT,
             surf_nbr: SURFACE_MIN_NEIGHBORS,
-            contact_gap: crate::physics::wall_contact(u).map_or(-1.0, |w| w.0),
-            contact_reach: crate::physics::wall_contact(u).map_or(-1.0, |w| w.1),
+            contact_gap,
+            contact_reach,
         }
     }
 }

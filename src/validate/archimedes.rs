@@ -52,11 +52,9 @@ pub struct ArchimedesResult {
 /// The box (min, max) at resolution `n` = H/dp, before the shrink.
 fn lattice_box(n: usize) -> ([f64; 3], [f64; 3]) {
     let dp = HEIGHT / n as f64;
-    let a = (0.3 * n as f64).floor() * dp;
-    let b = (n as f64 - (0.3 * n as f64).floor()) * dp;
-    let z0 = (0.3 * n as f64).floor() * dp;
-    let z1 = (0.6 * n as f64).floor() * dp;
-    ([a, a, z0], [b, b, z1])
+    let k = (0.3 * n as f64).floor();
+    let (a, b) = (k * dp, (n as f64 - k) * dp);
+    ([a, a, a], [b, b, (0.6 * n as f64).floor() * dp])
 }
 
 /// The tank with the box, its fluid in five blocks around it.
@@ -90,8 +88,7 @@ pub fn scene(cfg: &CaseConfig) -> Scene {
         min: lo.map(|x| x + s),
         max: hi.map(|x| x - s),
     }];
-    let file = scene.file.clone();
-    Scene::from_file(file).expect("the Archimedes scene is valid by construction")
+    Scene::from_file(scene.file).expect("the Archimedes scene is valid by construction")
 }
 
 /// Runs the case for `t_end` seconds.
