@@ -177,6 +177,27 @@ fn a_submerged_box_reports_its_wrench() {
     );
 }
 
+/// A 100 000-point cloud at 10 Hz reaches a stock rclpy subscriber at the default socket
+/// buffers whole, in tiles, and again within 1 s after the subscriber was stopped for 2 s (the
+/// rates against an rclpy publisher are a benchmark: docs/ros.md).
+#[test]
+fn a_large_cloud_arrives_whole_at_the_default_buffers() {
+    case(
+        128,
+        "test_large_cloud.py",
+        "/sph_fluid",
+        &[
+            "--scene",
+            "tests/interop/large_cloud_100k.yaml",
+            "--ros-args",
+            "-p",
+            "cloud_max_points:=0",
+            "-p",
+            "publish_rate:=10",
+        ],
+    );
+}
+
 /// `cloud_mode = surface`: the free surface only, and the switch at run time.
 #[test]
 fn a_surface_cloud_of_the_default_scene() {

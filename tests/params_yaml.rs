@@ -96,16 +96,31 @@ fn big_cloud_warning_names_the_sysctl() {
         None,
         "the default cloud fits a stock receiver"
     );
-    let cfg = node::configure(vec![
-        "--ros-args".into(),
-        "-p".into(),
-        "cloud_max_points:=0".into(),
-    ])
-    .expect("valid");
+    let every = |extra: &[&str]| {
+        let mut args = vec![
+            "--ros-args".to_string(),
+            "-p".into(),
+            "cloud_max_points:=0".into(),
+        ];
+        for a in extra {
+            args.extend(["-p".to_string(), a.to_string()]);
+        }
+        node::configure(args).expect("valid")
+    };
+    let cfg = every(&[]);
+    assert_eq!(
+        node::cloud_size_warning(&cfg.table.store().node, cfg.scene.capacity),
+        None,
+        "every particle, in tiles"
+    );
+    let cfg = every(&["cloud_tile_bytes:=200000"]);
+    assert!(node::cloud_size_warning(&cfg.table.store().node, cfg.scene.capacity).is_some());
+    let cfg = every(&["cloud_tile_bytes:=0"]);
     let w =
         node::cloud_size_warning(&cfg.table.store().node, cfg.scene.capacity).expect("a warning");
     assert!(
-        w.contains("sudo sysctl -w net.core.rmem_max=33554432 net.core.rmem_default=33554432"),
+        w.contains("sudo sysctl -w net.core.rmem_max=33554432 net.core.rmem_default=33554432")
+            && w.contains("cloud_tile_bytes:=64000"),
         "{w}"
     );
 }

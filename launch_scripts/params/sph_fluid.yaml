@@ -59,8 +59,10 @@
     cloud_fields: ["x", "y", "z", "speed"]
     # Which particles the cloud shows: all, or surface (the free surface: the solver then flags it each step, stage surface); either is decimated to cloud_max_points; one of all, surface; runtime
     cloud_mode: "all"
-    # Most points per published cloud (decimated by particle id); 0 = every particle. The default keeps a stock Fast DDS receiver (rmem_default 212992) working; [0, 100000000]; runtime
-    cloud_max_points: 4000
+    # Most points per frame of the cloud (decimated by particle id, stable from frame to frame); 0 = every particle. The default arrives whole at 30 Hz at a stock receiver's buffers, in tiles (cloud_tile_bytes); [0, 100000000]; runtime
+    cloud_max_points: 100000
+    # Largest fluid/particles message (bytes of point data). A bigger cloud goes out as interleaved tiles with the frame's header, each an even subsample of the whole, paced over most of the publish period, so that a stock receiver (rmem_default 212992) keeps up; 0 = the whole cloud in one message [B]; [0, 16777216]; runtime
+    cloud_tile_bytes: 64000
     # Edge of the cubes of fluid/voxels (a PointCloud2 of the occupied voxels' centres with a fill field: liquid volume over the voxel's volume), on a lattice from the domain's lower corner; 0 = off [m]; [0, 10]; runtime
     voxel_size: 0.0
     # frame_id of the published cloud and stats; runtime

@@ -286,21 +286,29 @@ fn rebuild(
     Ok((table, scene))
 }
 
-/// The start-up/changed-size warning, if the configured cloud is too big for a stock receiver.
+/// The start-up/changed-size warning, if one message of the configured cloud can be too big
+/// for a stock receiver: the whole cloud, or with `cloud_tile_bytes` > 0 its largest tile.
 pub fn cloud_size_warning(settings: &NodeSettings, capacity: usize) -> Option<String> {
     let points = if settings.cloud_max_points == 0 {
         capacity
     } else {
         settings.cloud_max_points.min(capacity)
     };
-    let bytes = data_len(points, settings.cloud_fields.len());
+    let cloud = data_len(points, settings.cloud_fields.len());
+    let bytes = match settings.cloud_tile_bytes {
+        0 => cloud,
+        t => cloud.min(t.max(4 * settings.cloud_fields.len())),
+    };
     (bytes > STOCK_RECEIVER_LIMIT).then(|| {
         format!(
-            "the cloud can reach {points} points x {} fields = {bytes} bytes per message, more than a stock \
-             Fast DDS receiver takes (about {STOCK_RECEIVER_LIMIT} bytes with net.core.rmem_default = 212992): \
-             subscribers may receive nothing. On every receiving host run `{SYSCTL_HINT}`, or lower \
-             cloud_max_points, or record with the built-in recorder (record:=DIR)",
-            settings.cloud_fields.len()
+            "one fluid/particles message can reach {bytes} bytes ({points} points x {} fields, \
+             cloud_tile_bytes {}), more than a stock Fast DDS receiver takes (about \
+             {STOCK_RECEIVER_LIMIT} bytes with net.core.rmem_default = 212992): subscribers may \
+             receive nothing. Send the cloud in tiles (cloud_tile_bytes:=64000, the default), or on \
+             every receiving host run `{SYSCTL_HINT}`, or record with the built-in recorder \
+             (record:=DIR)",
+            settings.cloud_fields.len(),
+            settings.cloud_tile_bytes
         )
     })
 }

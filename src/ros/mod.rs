@@ -12,7 +12,7 @@
 //!                 └─► /diagnostics (1 Hz)
 //! ```
 //! Modules: [`args`] (`--ros-args`, params files), [`msgs`] (serde twins of the interfaces),
-//! [`point_cloud`], [`parameters`] (the six services), [`store`] (what they serve: [`settings`],
+//! [`point_cloud`] (sent in paced tiles by [`cloud_sender`]), [`parameters`] (the six services), [`store`] (what they serve: [`settings`],
 //! [`dynamic`] emitters and sinks, [`params_file`]),
 //! [`services`] (reset, pause, emitters), [`lifecycle`] (the managed mode), [`solver_thread`], [`record`] (rosbag2 MCAP),
 //! [`logging`] (`/rosout`), [`node`] ([`config`], [`discovery`], [`clock`], [`publishers`]).
@@ -22,6 +22,7 @@
 
 pub mod args;
 pub mod clock;
+pub mod cloud_sender;
 pub mod config;
 pub mod discovery;
 pub mod dynamic;

@@ -17,10 +17,11 @@ use tokio::sync::watch;
 use tokio::time::MissedTickBehavior;
 
 use crate::ros::args::ArgsError;
+use crate::ros::cloud_sender::PACE_FRACTION;
 use crate::ros::lifecycle::LifecycleServer;
 use crate::ros::msgs::{self, Header, Time};
 use crate::ros::parameters::{ParameterServer, ParameterServerOptions, SetupError};
-use crate::ros::point_cloud::{CloudField, build_cloud, voxel_cloud};
+use crate::ros::point_cloud::{CloudField, build_cloud, tiles, voxel_cloud};
 use crate::ros::publishers::{Publishers, diagnostics, fill_levels_msg, stats_msg, wrench_msgs};
 use crate::ros::record::Recorder;
 use crate::ros::services::ControlServices;
@@ -224,11 +225,12 @@ impl Frames {
             Ok(cloud) => {
                 let stats = stats_msg(snap, header.clone(), self.frame, cloud.width as usize);
                 self.record(&cloud, &stats);
-                if let Err(e) = self.pubs.cloud.publish(cloud) {
-                    log::warn!("cloud publish: {e:?}");
-                }
+                let window = Duration::from_secs_f64(PACE_FRACTION / self.settings.publish_rate);
+                self.pubs
+                    .cloud
+                    .send(tiles(cloud, self.settings.cloud_tile_bytes), window);
                 if let Err(e) = self.pubs.stats.publish(stats) {
-                    log::warn!("stats publish: {e:?}");
+                    log::warn!("stats publish: {e}");
                 }
                 self.publish_maps(snap, header);
             }
@@ -237,7 +239,7 @@ impl Frames {
         if let Some(cp) = &self.pubs.clock
             && let Err(e) = cp.publish(msgs::Clock { clock: sim_stamp })
         {
-            log::warn!("clock publish: {e:?}");
+            log::warn!("clock publish: {e}");
         }
     }
 
@@ -252,13 +254,13 @@ impl Frames {
             .zip(wrench_msgs(snap, &header, &self.obstacles))
         {
             if let Err(e) = p.publish(m) {
-                log::warn!("wrench publish: {e:?}");
+                log::warn!("wrench publish: {e}");
             }
         }
         if let Some(p) = &self.pubs.fill_levels {
             let m = fill_levels_msg(snap, header.clone(), &self.regions, self.dp);
             if let Err(e) = p.publish(m) {
-                log::warn!("fill_levels publish: {e:?}");
+                log::warn!("fill_levels publish: {e}");
             }
         }
         if self.settings.voxel_size > 0.0 {
@@ -268,7 +270,7 @@ impl Frames {
             match voxel_cloud(header, &v) {
                 Ok(c) => {
                     if let Err(e) = self.pubs.voxels.publish(c) {
-                        log::warn!("voxels publish: {e:?}");
+                        log::warn!("voxels publish: {e}");
                     }
                 }
                 Err(e) => log::error!("voxels: {e}"),
@@ -384,8 +386,8 @@ pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
     let dp = cfg.scene.params.particle_spacing;
     let domain = (cfg.scene.file.domain.min, cfg.scene.file.domain.max);
     let obstacles = cfg.scene.file.obstacles.clone();
-    let outputs = (!regions.is_empty(), obstacles.len());
-    let pubs = Publishers::create(&mut node, &cfg.ros, &ns, &settings, outputs)?;
+    let outputs = (!regions.is_empty(), obstacles.len(), capacity);
+    let pubs = Publishers::create((&context, &mut node), &cfg.ros, &ns, &settings, outputs)?;
     let clock = NodeClock::default();
     clock.set_use_sim_time(settings.use_sim_time);
     if !settings.publish_clock {
@@ -512,7 +514,7 @@ async fn publish_until_shutdown(
                 let snap = snapshots.borrow().clone();
                 let d = diagnostics(&snap, frames.clock.now(), fqn);
                 if let Err(e) = frames.pubs.diagnostics.publish(d) {
-                    log::warn!("diagnostics publish: {e:?}");
+                    log::warn!("diagnostics publish: {e}");
                 }
             }
             _ = status_tick.tick() => log::info!("{}", status_line(&snapshots.borrow())),

@@ -10,6 +10,12 @@
 //! Decimation keeps the particles whose *id* is a multiple of `k = ceil(n / max_points)`, so the
 //! same particles are shown frame after frame (the solver re-sorts its arrays every step, so an
 //! index stride would flicker), then truncates to `max_points`.
+//!
+//! Tiles: a cloud larger than `cloud_tile_bytes` goes out as [`tiles`], T messages with the
+//! cloud's header in which tile t holds points t, t + T, t + 2T, … of the cloud. The cloud's
+//! points follow the solver's cell order, so each tile is an even subsample of the whole fluid:
+//! a viewer that shows only the latest message sees all of the liquid, thinner, and one that
+//! keeps the messages of a stamp sees every point.
 
 use crate::backend::Frame;
 use crate::ros::msgs::{Header, PointCloud2, PointField};
@@ -225,6 +231,51 @@ pub fn build_cloud(
     float32_cloud(header, &names, width, buf)
 }
 
+/// How many tiles of at most `max_bytes` of data a cloud of `points` points of `point_step`
+/// bytes needs (1 with `max_bytes` 0, for an empty cloud, or for one that fits).
+pub fn tile_count(points: usize, point_step: usize, max_bytes: usize) -> usize {
+    let per_tile = if max_bytes == 0 {
+        points
+    } else {
+        (max_bytes / point_step.max(1)).max(1)
+    };
+    points.div_ceil(per_tile.max(1)).max(1)
+}
+
+/// Splits `cloud` into [`tile_count`] interleaved tiles of at most `max_bytes` of data each
+/// (see the module docs), each with the cloud's header, fields and layout; a cloud that fits
+/// comes back whole, as the only tile.
+pub fn tiles(cloud: PointCloud2, max_bytes: usize) -> Vec<PointCloud2> {
+    let step = cloud.point_step as usize;
+    let points = cloud.width as usize;
+    let count = tile_count(points, step, max_bytes);
+    if count == 1 || step == 0 {
+        return vec![cloud];
+    }
+    let mut data: Vec<Vec<u8>> = (0..count)
+        .map(|t| Vec::with_capacity((points - t).div_ceil(count) * step))
+        .collect();
+    for (j, point) in cloud.data.chunks_exact(step).enumerate() {
+        data[j % count].extend_from_slice(point);
+    }
+    data.into_iter()
+        .map(|d| {
+            let width = (d.len() / step) as u32;
+            PointCloud2 {
+                header: cloud.header.clone(),
+                height: 1,
+                width,
+                fields: cloud.fields.clone(),
+                is_bigendian: cloud.is_bigendian,
+                point_step: cloud.point_step,
+                row_step: cloud.point_step * width,
+                data: d,
+                is_dense: cloud.is_dense,
+            }
+        })
+        .collect()
+}
+
 /// `fluid/voxels`: the occupied voxels as a cloud of their centres with a `fill` field
 /// (float32 x, y, z, fill), in the same layout as the particle cloud.
 pub fn voxel_cloud(
@@ -332,6 +383,52 @@ mod tests {
         let c = build_cloud(Header::default(), &unflagged, &fields, 0, true, Vec::new())
             .expect("valid");
         assert_eq!(c.width, 10, "no flags yet: every particle");
+    }
+
+    #[test]
+    fn tiles_partition_the_cloud_into_even_subsamples_under_the_size() {
+        let fields = [CloudField::X, CloudField::Y];
+        let f = frame(1000);
+        let whole =
+            build_cloud(Header::default(), &f, &fields, 0, false, Vec::new()).expect("valid");
+        assert_eq!(tile_count(1000, 8, 0), 1);
+        assert_eq!(tile_count(1000, 8, 8000), 1);
+        assert_eq!(tile_count(1000, 8, 7999), 2);
+        assert_eq!(tile_count(1000, 8, 3), 1000, "at least one point a tile");
+        assert_eq!(tile_count(0, 8, 100), 1);
+        assert_eq!(tiles(whole.clone(), 0), vec![whole.clone()]);
+        let t = tiles(whole.clone(), 800);
+        assert_eq!(t.len(), 10);
+        let mut xs: Vec<f32> = Vec::new();
+        for tile in &t {
+            assert!(
+                tile.data.len() <= 800 && tile.width == 100,
+                "{}",
+                tile.width
+            );
+            assert_eq!(tile.row_step as usize, tile.data.len());
+            assert_eq!(
+                (tile.header.clone(), tile.fields.clone()),
+                (whole.header.clone(), whole.fields.clone())
+            );
+            let x: Vec<f32> = floats(tile).chunks(2).map(|p| p[0]).collect();
+            // interleaved: every tile spans the whole cloud, in steps of the tile count
+            assert!(x.windows(2).all(|w| w[1] - w[0] == 10.0), "{x:?}");
+            assert!(x[0] < 10.0 && x[x.len() - 1] >= 990.0);
+            xs.extend(x);
+        }
+        xs.sort_by(f32::total_cmp);
+        assert_eq!(
+            xs,
+            (0..1000).map(|i| i as f32).collect::<Vec<_>>(),
+            "every point once"
+        );
+        // an uneven split: 1000 points into 3 tiles of 334, 333, 333
+        let t = tiles(whole, 2672);
+        assert_eq!(
+            t.iter().map(|c| c.width).collect::<Vec<_>>(),
+            vec![334, 333, 333]
+        );
     }
 
     #[test]

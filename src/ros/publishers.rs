@@ -5,18 +5,23 @@
 //!
 //! Reads: snapshots, settings. Writes: DDS.
 
+use std::time::Duration;
+
 use ros2_client::{
-    MessageTypeName, Node, Publisher, QosProfile,
+    Context, MessageTypeName, Node, Publisher, QosProfile,
     qos::{Durability, History, WhenFull},
+    ros2::{QosPolicies, QosPolicyBuilder, policy::ResourceLimits},
 };
 
 use crate::ros::args::{RosArgs, resolve};
+use crate::ros::cloud_sender::CloudSender;
 use crate::ros::discovery::topic_name;
 use crate::ros::msgs::{
     self, DiagnosticArray, DiagnosticStatus, FillLevel, FillLevels, FluidStats, Header, KeyValue,
     PointCloud2, Time, Vector3, Wrench, WrenchStamped,
 };
 use crate::ros::node::{NodeError, dds};
+use crate::ros::point_cloud::tile_count;
 use crate::ros::solver_thread::Snapshot;
 use crate::ros::store::NodeSettings;
 
@@ -26,8 +31,8 @@ pub struct Publishers {
     pub cloud_name: String,
     /// `fluid/stats`, resolved.
     pub stats_name: String,
-    /// The cloud.
-    pub cloud: Publisher<PointCloud2>,
+    /// The cloud, sent as paced tiles by its own thread.
+    pub cloud: CloudSender,
     /// The statistics.
     pub stats: Publisher<FluidStats>,
     /// `/diagnostics`.
@@ -63,29 +68,93 @@ fn publisher<M: ros2_client::Message>(
     node.create_publisher::<M>(&topic, None).map_err(dds(name))
 }
 
-/// The cloud's QoS: the settings' depth and reliability, volatile.
-fn cloud_qos(settings: &NodeSettings) -> QosProfile {
+/// Most messages the cloud writer keeps for repairs. A reliable reader that lost all of them
+/// (stopped for a while) is repaired in about 0.26 s at one per millisecond
+/// ([`CLOUD_DEADLINE`]) and then receives again; a longer history would hold it back for longer.
+pub const CLOUD_HISTORY_MAX: usize = 256;
+
+/// The cloud writer's offered deadline. RustDDS repairs a reliable reader one large sample per
+/// round, with rounds a fifth of the deadline apart (10 ms without one): 5 ms gives a round per
+/// millisecond, 64 MB/s of repairs at 64 KB tiles, where 10 ms rounds (6.4 MB/s) repaired a
+/// 1 M-point cloud slower than it came. Readers match any offered deadline shorter than the one
+/// they request, and every reader that requests none.
+pub const CLOUD_DEADLINE: Duration = Duration::from_millis(5);
+
+/// The cloud's QoS and its history in samples: the settings' reliability, volatile, keeping
+/// `qos.depth` frames of the tiles that a frame of `capacity` particles needs under the settings
+/// at start-up (a change of `cloud_tile_bytes`, `cloud_max_points` or `cloud_fields` at run time
+/// that makes more tiles keeps fewer frames), but no more than [`CLOUD_HISTORY_MAX`] messages
+/// unless `qos.depth` asks for more. While a reliable reader holds the history full, a write
+/// waits at most 10 ms and is then dropped, so that the tiles keep near their schedule.
+fn cloud_qos(settings: &NodeSettings, capacity: usize) -> (QosProfile, usize) {
+    let points = match settings.cloud_max_points {
+        0 => capacity,
+        m => m.min(capacity),
+    };
+    let step = 4 * settings.cloud_fields.len();
+    let tiles = tile_count(points, step, settings.cloud_tile_bytes);
+    let depth = settings
+        .qos_depth
+        .max(1)
+        .saturating_mul(tiles)
+        .min(CLOUD_HISTORY_MAX.max(settings.qos_depth));
     let q = QosProfile::publisher_default()
         .durability(Durability::Volatile)
-        .history(History::KeepLast {
-            depth: settings.qos_depth.clamp(1, 1000),
-        });
-    if settings.best_effort() {
+        .history(History::KeepLast { depth })
+        .deadline(Some(CLOUD_DEADLINE));
+    let q = if settings.best_effort() {
         q.reliability_best_effort()
     } else {
-        q.reliability_reliable(WhenFull::DEFAULT)
-    }
+        q.reliability_reliable(WhenFull::Wait(Duration::from_millis(10)))
+    };
+    (q, depth)
+}
+
+/// The cloud's topic, made on the DDS participant so that its QoS carries a resource limit of
+/// `max_samples`, which ros2-client's `QosProfile` cannot say. Without one, RustDDS keeps up to
+/// 8192 unacknowledged samples for a reliable reader that fell behind and repairs them one per
+/// round, slower than new frames come, so that the reader never catches up (measured: a
+/// subscriber stopped for 2 s got no complete frame in the next 10 s). With the limit the
+/// writer keeps what its history holds and tells the reader that older samples are gone.
+/// `name` is resolved (absolute), so its DDS name is ROS 2's `rt` prefix before it.
+fn cloud_topic(
+    context: &Context,
+    name: &str,
+    qos: &QosProfile,
+    max_samples: usize,
+) -> Result<rustdds::Topic, NodeError> {
+    topic_name(name)?;
+    let dds_name = format!("rt{name}");
+    let max = i32::try_from(max_samples).unwrap_or(i32::MAX);
+    let limits = QosPolicyBuilder::new()
+        .resource_limits(ResourceLimits {
+            max_samples: max,
+            max_instances: 1,
+            max_samples_per_instance: max,
+        })
+        .build();
+    let policies = QosPolicies::from(qos).modify_by(&limits);
+    context
+        .domain_participant()
+        .create_topic(
+            dds_name,
+            MessageTypeName::new("sensor_msgs", "PointCloud2").dds_msg_type(),
+            &policies,
+            rustdds::TopicKind::NoKey,
+        )
+        .map_err(dds(name))
 }
 
 impl Publishers {
     /// Creates every publisher, with the command line's remaps under namespace `ns`;
-    /// `fluid/fill_levels` only when `regions` is true, and one wrench topic per obstacle.
+    /// `fluid/fill_levels` only when `regions` is true, one wrench topic per obstacle, and the
+    /// cloud's history for a scene of `capacity` particles.
     pub fn create(
-        node: &mut Node,
+        (context, node): (&Context, &mut Node),
         ros: &RosArgs,
         ns: &str,
         settings: &NodeSettings,
-        (regions, obstacles): (bool, usize),
+        (regions, obstacles, capacity): (bool, usize, usize),
     ) -> Result<Publishers, NodeError> {
         // Resolved here, absolute: ros2-client 0.12.1 resolves a relative name under the root
         // namespace to `//name`, which no ROS peer matches.
@@ -97,7 +166,12 @@ impl Publishers {
             .durability(Durability::Volatile)
             .history(History::KeepLast { depth: 10 });
         let cloud_type = ("sensor_msgs", "PointCloud2");
-        let cloud = publisher(node, &cloud_name, cloud_type, &cloud_qos(settings))?;
+        let (cloud_qos, cloud_depth) = cloud_qos(settings, capacity);
+        let topic = cloud_topic(context, &cloud_name, &cloud_qos, cloud_depth)?;
+        let cloud = node
+            .create_publisher::<PointCloud2>(&topic, None)
+            .map_err(dds(&cloud_name))?;
+        let cloud = CloudSender::new(cloud)?;
         let stats_type = ("sph_fluid_msgs", "FluidStats");
         let stats = publisher(node, &stats_name, stats_type, &stats_qos)?;
         let diag_type = ("diagnostic_msgs", "DiagnosticArray");

@@ -33,8 +33,10 @@ param_table! {
         "Float32 fields of the published cloud, in order";
     cloud_mode: String = "all", unit "", range ParamRange::Choices(CLOUD_MODES), runtime true,
         "Which particles the cloud shows: all, or surface (the free surface: the solver then flags it each step, stage surface); either is decimated to cloud_max_points";
-    cloud_max_points: usize = 4000, unit "1", range ParamRange::Int { min: 0, max: 100_000_000 }, runtime true,
-        "Most points per published cloud (decimated by particle id); 0 = every particle. The default keeps a stock Fast DDS receiver (rmem_default 212992) working";
+    cloud_max_points: usize = 100_000, unit "1", range ParamRange::Int { min: 0, max: 100_000_000 }, runtime true,
+        "Most points per frame of the cloud (decimated by particle id, stable from frame to frame); 0 = every particle. The default arrives whole at 30 Hz at a stock receiver's buffers, in tiles (cloud_tile_bytes)";
+    cloud_tile_bytes: usize = 64000, unit "B", range ParamRange::Int { min: 0, max: 16_777_216 }, runtime true,
+        "Largest fluid/particles message (bytes of point data). A bigger cloud goes out as interleaved tiles with the frame's header, each an even subsample of the whole, paced over most of the publish period, so that a stock receiver (rmem_default 212992) keeps up; 0 = the whole cloud in one message";
     voxel_size: f64 = 0.0, unit "m", range ParamRange::Float { min: 0.0, max: 10.0 }, runtime true,
         "Edge of the cubes of fluid/voxels (a PointCloud2 of the occupied voxels' centres with a fill field: liquid volume over the voxel's volume), on a lattice from the domain's lower corner; 0 = off";
     frame_id: String = "world", unit "", range ParamRange::None, runtime true,

@@ -1,6 +1,7 @@
 """The default node (the embedded dam break at its full 1 cm, 25 000 particles) seen from rclpy:
-PointCloud2 layout, point count = the published count in fluid/stats, every point inside the
-domain, rate within 10 % of publish_rate (30 Hz), size under what a stock receiver takes,
+PointCloud2 layout; every particle in each frame, sent as interleaved tiles (messages of at most
+cloud_tile_bytes = 64000 bytes with the frame's header), whose points add up to the published
+count in fluid/stats; every point inside the domain; frames within 10 % of publish_rate (30 Hz);
 typed, raw (CDR) and best-effort subscriptions."""
 import struct
 import time
@@ -24,11 +25,15 @@ node.create_subscription(FluidStats, "/fluid/stats", stats.append, 50)
 check(spin_until(node, lambda: len(got) >= 3 and len(stats) >= 3), f"clouds on {topic} and stats on /fluid/stats")
 spin_for(node, 1.0)  # past discovery
 n0 = len(got)
-t_start = time.monotonic()
 spin_for(node, 5.0)
-window = [t for t, _ in got[n0:]]
-rate = (len(window) - 1) / (window[-1] - window[0]) if len(window) > 2 else 0.0
-check(27.0 <= rate <= 33.0, f"rate within 10 % of publish_rate 30 Hz (got {rate:.2f} Hz over {len(window)} clouds)")
+frames = {}  # stamp -> [arrival of its first tile, tiles, points]
+for t, c in got[n0:]:
+    f = frames.setdefault((c.header.stamp.sec, c.header.stamp.nanosec), [t, 0, 0])
+    f[1] += 1
+    f[2] += c.width
+starts = sorted(f[0] for f in frames.values())
+rate = (len(starts) - 1) / (starts[-1] - starts[0]) if len(starts) > 2 else 0.0
+check(27.0 <= rate <= 33.0, f"frames within 10 % of publish_rate 30 Hz (got {rate:.2f} Hz over {len(starts)} frames)")
 
 m = got[-1][1]
 names = [f.name for f in m.fields]
@@ -38,19 +43,31 @@ check(all(f.datatype == PointField.FLOAT32 and f.count == 1 for f in m.fields), 
 check(m.height == 1 and not m.is_bigendian and m.is_dense, "height 1, little-endian, dense")
 check(m.point_step == 16 and m.row_step == 16 * m.width, f"point_step 16, row_step = 16 * width ({m.row_step})")
 check(len(m.data) == m.row_step, "data length = row_step")
-check(0 < m.width <= 4000, f"cloud_max_points caps 25 000 particles to <= 4000 (width {m.width})")
-check(len(m.data) < 80_000, f"cloud under 80 KB for a stock receiver ({len(m.data)} B)")
+check(all(len(c.data) <= 64000 for _, c in got), "every message within cloud_tile_bytes (64000 B)")
 check(m.header.frame_id == "world", f"frame_id world (got {m.header.frame_id!r})")
 check(abs(stamp_s(m.header) - time.time()) < 5.0, "stamped with the node clock (wall time)")
+# the first frame may be cut by the start of the window, and a tile lost near its end may be
+# repaired after it: judge the frames between
+inner = list(frames.items())[1:-10]
+tiles = sorted({f[1] for _, f in inner})
+check(tiles == [7], f"25 000 points of 16 B go out as 7 tiles a frame (got {tiles})")
 
-# point count = the count the node says it published with that frame (same header stamp)
+# the points of a frame = the count the node says it published with that frame (same stamp)
 by_stamp = {(s.header.stamp.sec, s.header.stamp.nanosec): s for s in stats}
-matched = [(c, by_stamp.get((c.header.stamp.sec, c.header.stamp.nanosec))) for _, c in got[-20:]]
-matched = [(c, s) for c, s in matched if s is not None]
-check(len(matched) >= 10, f"clouds paired with their stats by stamp ({len(matched)} of 20)")
-check(all(c.width == s.published_points for c, s in matched), "width == stats.published_points for every pair")
-s = matched[-1][1] if matched else None
+whole = [(k, f) for k, f in inner if k in by_stamp]
+check(len(whole) >= 10, f"frames paired with their stats by stamp ({len(whole)})")
+check(all(f[2] == by_stamp[k].published_points == 25000 for k, f in whole),
+      "every frame: its tiles' points = stats.published_points = 25 000")
+s = by_stamp[whole[-1][0]] if whole else None
 check(s is not None and s.particle_count == 25000, f"stats: 25 000 particles ({s and s.particle_count})")
+last = whole[-1][0] if whole else None
+matched = [(c, s) for _, c in got if (c.header.stamp.sec, c.header.stamp.nanosec) == last]
+# one tile alone is an even subsample: it spans the fluid as the whole frame does
+xyz_of = lambda c: np.frombuffer(bytes(c.data), dtype="<f4").reshape(-1, 4)[:, :3]
+if matched:
+    whole_xyz = np.concatenate([xyz_of(c) for c, _ in matched])
+    span, tile_span = np.ptp(whole_xyz, axis=0), np.ptp(xyz_of(matched[0][0]), axis=0)
+    check(np.all(tile_span >= 0.9 * span), f"one tile spans the frame's fluid ({tile_span} of {span} m)")
 
 lo, hi = np.array(DOMAIN[0]), np.array(DOMAIN[1])
 ok_inside, ok_finite = True, True
@@ -62,7 +79,8 @@ for c, _ in matched:
 check(ok_finite, "every value finite")
 check(ok_inside, "every point inside the domain [0,1] x [0,0.2] x [0,0.6]")
 stamps = [stamp_s(c.header) for _, c in got]
-check(all(b > a for a, b in zip(stamps, stamps[1:])), "stamps increase")
+check(all(b >= a for a, b in zip(stamps, stamps[1:])) and len(set(stamps)) >= len(frames),
+      "stamps increase from frame to frame, the tiles of a frame share one")
 
 check(len(raw) > 0 and isinstance(raw[-1], bytes), "raw=True subscription gets the CDR bytes")
 if raw:

@@ -27,7 +27,7 @@ FLUID = ["solver", "particle_spacing", "rest_density", "viscosity", "xsph", "sur
          "dt_min", "dt_max", "dfsph_max_density_error", "dfsph_max_divergence_error", "dfsph_linear_solver",
          "dfsph_chebyshev_rho", "dfsph_min_iterations", "dfsph_max_iterations", "wcsph_speed_of_sound", "seed_stiffness", "seed_neighbor_cap", "max_speed",
          "time_scale"]
-NODE_OWN = ["scene", "publish_rate", "cloud_fields", "cloud_mode", "cloud_max_points", "voxel_size", "frame_id", "qos.reliability", "qos.depth",
+NODE_OWN = ["scene", "publish_rate", "cloud_fields", "cloud_mode", "cloud_max_points", "cloud_tile_bytes", "voxel_size", "frame_id", "qos.reliability", "qos.depth",
             "use_sim_time", "publish_clock", "record", "backend", "solver_threads", "emitter_capacity", "emitters", "sinks"]
 res = call(node, client.list_parameters())
 names = set(res.result.names) if res else set()

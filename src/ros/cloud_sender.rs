@@ -1,0 +1,156 @@
+//! Sending a frame's cloud as paced tiles, on a thread of its own.
+//!
+//! Owns: the `fluid/particles` publisher and the pacing. RustDDS sends one sample as an unpaced
+//! burst of datagrams, which floods a stock receiver's socket buffer once a sample is larger
+//! than about 100 KB (docs/ros.md). Separate samples can be paced: the publishing loop hands over a
+//! frame's [`tiles`](crate::ros::point_cloud::tiles) with a time window, and this thread sends
+//! them spread evenly over it, so that the loop never waits on the network.
+//! Reads: frames of tiles. Writes: DDS.
+//!
+//! A frame that comes while the previous one is still going out waits; a third replaces it (a
+//! skipped frame, reported in the log). A link slower than the frames so falls behind by whole
+//! frames: a frame is never cut short for a newer one.
+
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use ros2_client::Publisher;
+
+use crate::ros::msgs::PointCloud2;
+
+/// The share of the publish period over which a frame's tiles are spread.
+pub const PACE_FRACTION: f64 = 0.8;
+
+#[derive(Default)]
+struct Slot {
+    next: Option<(Vec<PointCloud2>, Duration)>,
+    closed: bool,
+}
+
+#[derive(Default)]
+struct Shared {
+    slot: Mutex<Slot>,
+    wake: Condvar,
+    skip_reports: Mutex<Reports>,
+}
+
+/// The sending thread and the frame waiting for it.
+pub struct CloudSender {
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl CloudSender {
+    /// Starts the thread that owns `publisher`.
+    pub fn new(publisher: Publisher<PointCloud2>) -> std::io::Result<CloudSender> {
+        let shared = Arc::new(Shared::default());
+        let s = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name("cloud-sender".into())
+            .spawn(move || send_frames(&s, &publisher))?;
+        Ok(CloudSender {
+            shared,
+            thread: Some(thread),
+        })
+    }
+
+    /// Hands over one frame's tiles, to be sent spread over `window`. Replaces a frame that has
+    /// not started going out yet; returns true when it did.
+    pub fn send(&self, tiles: Vec<PointCloud2>, window: Duration) -> bool {
+        let mut slot = self.shared.slot.lock().unwrap_or_else(|e| e.into_inner());
+        let replaced = slot.next.replace((tiles, window)).is_some();
+        drop(slot);
+        if replaced {
+            let mut r = self
+                .shared
+                .skip_reports
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
+            if let Some(n) = r.note() {
+                log::warn!(
+                    "cloud: {n} frame(s) skipped: a frame takes longer to send than the publish \
+                     period; lower cloud_max_points or publish_rate"
+                );
+            }
+        }
+        self.shared.wake.notify_one();
+        replaced
+    }
+}
+
+impl Drop for CloudSender {
+    fn drop(&mut self) {
+        self.shared
+            .slot
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .closed = true;
+        self.shared.wake.notify_one();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn send_frames(shared: &Shared, publisher: &Publisher<PointCloud2>) {
+    let mut failed = Reports::default();
+    loop {
+        let (tiles, window) = {
+            let mut slot = shared.slot.lock().unwrap_or_else(|e| e.into_inner());
+            loop {
+                if slot.closed {
+                    return;
+                }
+                if let Some(next) = slot.next.take() {
+                    break next;
+                }
+                slot = shared.wake.wait(slot).unwrap_or_else(|e| e.into_inner());
+            }
+        };
+        let start = Instant::now();
+        let gap = window.div_f64(tiles.len().max(1) as f64);
+        for (k, tile) in tiles.into_iter().enumerate() {
+            let due = start + gap.mul_f64(k as f64);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            if let Err(e) = publisher.publish(tile)
+                && let Some(n) = failed.note()
+            {
+                log::warn!(
+                    "cloud: {n} message(s) not sent ({e}): a reliable subscriber that stops \
+                     acknowledging holds the cloud back until the writer's history is free again"
+                );
+            }
+        }
+    }
+}
+
+/// Events counted and reported at most once per [`Reports::PERIOD`]: failed writes (while a
+/// reliable subscriber does not acknowledge, stopped or slower than the cloud, every write may
+/// fail) and skipped frames (the cloud is more than the link sends at the publish rate).
+#[derive(Default)]
+struct Reports {
+    count: u64,
+    since: Option<Instant>,
+}
+
+impl Reports {
+    const PERIOD: Duration = Duration::from_secs(5);
+
+    /// Counts one; returns the count to report when a report is due.
+    fn note(&mut self) -> Option<u64> {
+        self.count += 1;
+        let now = Instant::now();
+        if self
+            .since
+            .is_none_or(|t| now.duration_since(t) >= Self::PERIOD)
+        {
+            self.since = Some(now);
+            Some(std::mem::take(&mut self.count))
+        } else {
+            None
+        }
+    }
+}
