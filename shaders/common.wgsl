@@ -45,6 +45,7 @@ struct SimUniforms {
     seed_cap: u32,           // Seed neighbour cap (0 = none).
     step: u32,               // Step index (seeds the seed method's random scan offset).
     damping: f32,            // Velocity damping rate c of the settle phase (1/s; 0 = none).
+    no_slip: u32,            // The no-slip faces of the domain, a bit each (scene::Face::bit).
 }
 
 // GPU-only per-step constants. Rust twin: gpu::layout::GpuParams. The kernel constants are
@@ -257,6 +258,16 @@ fn cubic_dw(g: GpuParams, r: f32) -> f32 {
 }
 
 // grad W at x = x_i - x_j, |x| = r (zero at r = 0).
+// Whether the wall sample at q belongs to a no-slip face of the domain (outside it across a face
+// whose bit is set in u.no_slip). Rust twin: physics::no_slip_wall.
+fn no_slip_wall(u: SimUniforms, q: vec3<f32>) -> bool {
+    let lo = q < vec3<f32>(u.dmin_x, u.dmin_y, u.dmin_z);
+    let hi = q > vec3<f32>(u.dmax_x, u.dmax_y, u.dmax_z);
+    let faces = select(0u, 1u, lo.x) | select(0u, 2u, hi.x) | select(0u, 4u, lo.y)
+        | select(0u, 8u, hi.y) | select(0u, 16u, lo.z) | select(0u, 32u, hi.z);
+    return (faces & u.no_slip) != 0u;
+}
+
 fn cubic_grad(u: SimUniforms, g: GpuParams, x: vec3<f32>, r: f32) -> vec3<f32> {
     if (r <= 1.0e-9 * u.h || r > u.h) {
         return vec3<f32>(0.0);

@@ -1,8 +1,9 @@
 // viscosity.wgsl (stage `viscosity`): laminar viscosity (Morris 1997) and XSPH as an
 // acceleration, a_i = 2(d+2) nu sum_j (m/rho_j)(v_ij.x_ij)/(|x_ij|^2 + 0.01h^2) gradW_ij
-// + (eps/dt) sum_j (m/rho_j)(v_j - v_i) W_ij, fluid-fluid only. Dispatched only when nu > 0 or
-// eps > 0. Reads: u, g, pos, cell_start, vel, s.x. Writes: accel (overwrites).
-// CPU twin: cpu::viscosity.
+// + (eps/dt) sum_j (m/rho_j)(v_j - v_i) W_ij, plus the same laminar term against the wall
+// samples k of the no-slip faces, at rest, with volume Psi_k / rho0. Dispatched only when
+// nu > 0 or eps > 0. Reads: u, g, pos, cell_start, vel, s.x, and with no-slip faces bpos,
+// bstart. Writes: accel (overwrites). CPU twin: cpu::viscosity.
 
 particle!(main) {
     let x = pos[i].xyz;
@@ -19,6 +20,14 @@ particle!(main) {
         let vij = vi - vj;
         a += cubic_grad(u, g, d, r) * (g.c_visc * vol * dot(vij, d) / (r * r + g.eta2));
         a += (vj - vi) * (c_xsph * vol * cubic_w(g, r));
+    }
+    if (u.no_slip != 0u) {
+        neighbors!(boundary) {
+            if (no_slip_wall(u, q.xyz)) {
+                let r = sqrt(r2);
+                a += cubic_grad(u, g, d, r) * (g.c_visc * (q.w / u.rho0) * dot(vi, d) / (r * r + g.eta2));
+            }
+        }
     }
     accel[i] = vec4<f32>(a, 0.0);
 }

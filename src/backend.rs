@@ -175,6 +175,8 @@ pub struct Statics {
     pub boundary_start: Vec<u32>,
     /// Obstacles (escape guard).
     pub obstacles: Vec<Obstacle>,
+    /// The no-slip faces of the domain (`SimUniforms::no_slip`).
+    pub no_slip: u32,
 }
 
 /// Everything one step is given.

@@ -141,6 +141,20 @@ pub fn wall_contact(u: &SimUniforms) -> Option<(f32, f32)> {
     (u.method != 2).then_some((WALL_CONTACT_GAP * u.dp, WALL_CONTACT_REACH * u.dp))
 }
 
+/// Whether the wall sample at `q` belongs to a no-slip face of the domain under `u`: it lies
+/// outside the domain across a face whose bit is set in `u.no_slip` (an edge or corner sample
+/// when either face is). Obstacle samples lie inside the domain and are free-slip.
+/// WGSL twin: `no_slip_wall` in `shaders/common.wgsl`.
+#[inline]
+pub fn no_slip_wall(u: &SimUniforms, q: glam::Vec3) -> bool {
+    let (lo, hi) = (q.cmplt(u.dmin()), q.cmpgt(u.dmax()));
+    let mut faces = 0u32;
+    for k in 0..3 {
+        faces |= (lo.test(k) as u32) << (2 * k) | (hi.test(k) as u32) << (2 * k + 1);
+    }
+    faces & u.no_slip != 0
+}
+
 /// An emitted particle's minimum distance from an existing one, in units of dp. At 0.7 a new
 /// layer could be placed into splash coming back from a wall, compressed on arrival: the state
 /// equation's energy of that overlap came out as speed (stress seeds 30980, WCSPH: kinetic energy

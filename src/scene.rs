@@ -191,6 +191,36 @@ pub struct SceneFile {
     /// Named boxes whose fill the node publishes (`fluid/fill_levels`).
     #[serde(default)]
     pub regions: Vec<crate::regions::Region>,
+    /// The domain's faces on which the fluid sticks (no-slip: the viscosity acts against the
+    /// wall at rest); the others, and every obstacle, are free-slip. Default: none.
+    #[serde(default)]
+    pub no_slip_walls: Vec<Face>,
+}
+
+/// A face of the domain box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Face {
+    /// x = min.
+    XMin,
+    /// x = max.
+    XMax,
+    /// y = min.
+    YMin,
+    /// y = max.
+    YMax,
+    /// z = min.
+    ZMin,
+    /// z = max.
+    ZMax,
+}
+
+impl Face {
+    /// The face's bit in `SimUniforms::no_slip` ([`crate::physics::no_slip_wall`]): bit 2k for
+    /// the lower face of axis k, 2k + 1 for the upper one.
+    pub fn bit(self) -> u32 {
+        1 << (self as u32)
+    }
 }
 
 /// A scene ready to simulate: the file plus the particles it implies.

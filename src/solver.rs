@@ -248,6 +248,7 @@ impl Simulation {
             boundary,
             boundary_start,
             obstacles: scene.file.obstacles.clone(),
+            no_slip: scene.file.no_slip_walls.iter().fold(0, |m, f| m | f.bit()),
         };
         let mut positions = scene.positions.clone();
         if params.method() == Method::Wcsph {
@@ -603,6 +604,7 @@ impl Simulation {
             seed_cap: p.seed_neighbor_cap as u32,
             step: self.steps as u32,
             damping: self.damping as f32,
+            no_slip: self.statics.no_slip,
         }
     }
 

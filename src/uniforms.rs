@@ -80,6 +80,8 @@ pub struct SimUniforms {
     /// Velocity damping rate c of the settle phase (1/s; 0 = none): the kick divides the new
     /// velocity by 1 + c·dt.
     pub damping: f32,
+    /// The no-slip faces of the domain, a bit each (`scene::Face::bit`; 0 = all free-slip).
+    pub no_slip: u32,
 }
 
 /// `flags`: the viscosity/XSPH pass ran, so `accel` holds non-pressure accelerations.

@@ -857,6 +857,43 @@ fn the_auto_linear_solver_hands_over_when_jacobi_needs_many_iterations() {
 /// in one step drifts only to `gap` short of it and keeps no velocity into it, its tangential
 /// velocity kept; one already closer cannot approach but may leave; one far away or beyond the
 /// contact's reach is untouched; one inside an obstacle is left to the escape guard.
+/// `no_slip_walls` in a scene file: the faces named stick, the others (and obstacles, inside the
+/// domain) slip; a wall sample belongs to a face when it lies across it; a bad face name is a
+/// clear error.
+#[test]
+fn no_slip_faces_come_from_the_scene_file() {
+    let yaml = |walls: &str| {
+        format!(
+            "domain: {{min: [0, 0, 0], max: [1, 0.5, 0.5]}}\nparams: {{particle_spacing: 0.05}}\n\
+             fluid_blocks: [{{min: [0, 0, 0], max: [0.2, 0.5, 0.2]}}]\n{walls}"
+        )
+    };
+    let sim =
+        Simulation::new(Scene::from_yaml(&yaml("no_slip_walls: [z_min, x_max]\n")).expect("valid"));
+    let u = sim.uniforms(1e-3);
+    let at = |x: f32, y: f32, z: f32| sph_fluid::physics::no_slip_wall(&u, Vec3::new(x, y, z));
+    assert!(at(0.5, 0.25, -0.01), "below the floor");
+    assert!(at(1.01, 0.25, 0.25), "beyond x max");
+    assert!(
+        at(-0.01, 0.25, -0.01),
+        "the edge of a free face and a no-slip one"
+    );
+    assert!(!at(-0.01, 0.25, 0.25), "x min slips");
+    assert!(
+        !at(0.5, 0.51, 0.25) && !at(0.5, 0.25, 0.51),
+        "y max and z max slip"
+    );
+    assert!(!at(0.5, 0.25, 0.25), "inside: an obstacle's sample slips");
+    let free = Simulation::new(Scene::from_yaml(&yaml("")).expect("valid"));
+    assert_eq!(
+        free.uniforms(1e-3).no_slip,
+        0,
+        "the default: every wall slips"
+    );
+    let err = Scene::from_yaml(&yaml("no_slip_walls: [floor]\n")).expect_err("a bad face");
+    assert!(err.to_string().contains("floor"), "{err}");
+}
+
 #[test]
 fn the_wall_contact_stops_a_particle_short_of_a_wall() {
     use sph_fluid::cpu::integrate::contact;

@@ -236,8 +236,9 @@ fn report(case: &str, [c, g]: [Stats; 2]) {
 ///   as the chaotic case, 31 %); staying before the impact at the default step would need
 ///   a/dp ≈ 55 (≈ 24k particles), too slow for CI on lavapipe. The capped step keeps the DFSPH
 ///   solves at their minimum iterations on both backends, so no iteration count is decided
-///   differently by the GPU's f32 error mean. Measured: mean density 0.035 %, kinetic energy
-///   0.29 %, front 0.0003 % apart.
+///   differently by the GPU's f32 error mean. Measured on the free-slip floor: mean density
+///   0.035 %, kinetic energy 0.29 %, front 0.0003 % apart; on the no-slip floor (2026-12-25)
+///   0.08 %, 0.12 % and 0.56 % (the front within dp/2: see below).
 /// - **Hydrostatic tank, H/dp = 8, WCSPH** (default step): mean density and kinetic energy
 ///   (measured 0.0000 % and 0.017 % apart).
 /// - **Hydrostatic tank, H/dp = 8, DFSPH** (default step): mean density (measured ≈ 0.05 %).
@@ -270,13 +271,23 @@ fn statistics_after_1000_steps_match_cpu() {
     for (name, a, b) in [
         ("mean density", c.rho, g.rho),
         ("kinetic energy", c.ke, g.ke),
-        ("front", c.front, g.front),
     ] {
         assert!(
             rel(a, b) <= STATS_REL_TOL,
             "dam break {name}: cpu {a} gpu {b}"
         );
     }
+    // The front is the position of the tip particle (the foremost with >= 5 neighbours). On the
+    // no-slip floor the tip is a thin wedge, and which particle qualifies can differ by one
+    // between the backends: 1.6 mm (0.28 dp, 0.56 %) with density and kinetic energy 0.08 % and
+    // 0.12 % apart (2026-12-25; 0.0003 % on the free-slip floor). So: within dp/2.
+    let dp = dam_break::A / 10.0;
+    assert!(
+        (c.front - g.front).abs() <= 0.5 * dp,
+        "dam break front: cpu {} gpu {} (dp {dp})",
+        c.front,
+        g.front
+    );
     for m in [Method::Wcsph, Method::Dfsph] {
         let tank = run_both(&CaseConfig::new(m, 8), hydrostatic::scene, 1000);
         report(&format!("hydrostatic H/dp = 8, {}", m.name()), tank);
@@ -382,6 +393,7 @@ fn nozzle_scene(minimal: bool) -> Scene {
             }]
         },
         regions: vec![],
+        no_slip_walls: vec![],
     };
     Scene::from_file(file).expect("valid scene")
 }

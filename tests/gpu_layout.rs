@@ -75,7 +75,8 @@ fn sim_uniforms_layout_matches_wgsl() {
             max_speed,
             seed_cap,
             step,
-            damping
+            damping,
+            no_slip
         ]
     );
     check("SimUniforms", std::mem::size_of::<SimUniforms>(), rust);

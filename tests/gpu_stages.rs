@@ -392,7 +392,10 @@ fn pressure_matches_cpu() {
     let pr: Vec<f32> = (0..n)
         .map(|i| physics::tait(&fx.u, rho[i]) / (rho[i] * rho[i]))
         .collect();
-    assert_close("pressure_wcsph", &col(&s, 2), &pr, STAGE_REL_TOL);
+    // Tait's (ρ/ρ0)^7 − 1 cancels near rest: an f32 ulp of the power (6e-8) against a range of
+    // about 7 × 1e-3 is 1e-5 of the scale, where the two backends' powf differ by an ulp or two
+    // (1.05e-5 on the dam break with its no-slip floor). 5 × STAGE_REL_TOL bounds that.
+    assert_close("pressure_wcsph", &col(&s, 2), &pr, 5.0 * STAGE_REL_TOL);
 }
 
 /// wall_pressure `pr` (the WCSPH total, gravity, clamp) and pressure_accel on a WCSPH pressure
@@ -726,6 +729,38 @@ fn viscosity_and_surface_tension_match_cpu() {
     cpu::surface_tension::surface_tension(&ctx, &rho, &nrm, &mut acc, false);
     fx.run(Pipe::SurfaceTensionSet, n);
     fx.assert_vec4("surface_tension_set", "accel", &acc);
+}
+
+/// The viscosity against the no-slip faces: every face of the dam break's tank sticks; the
+/// GPU matches the CPU, and the wall term changes the acceleration of the fluid at the walls
+/// (so the test fails if either backend skips it).
+#[test]
+fn viscosity_with_no_slip_walls_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |u| {
+        u.viscosity = 1e-3;
+        u.no_slip = 0b11_1111;
+    }) else {
+        return;
+    };
+    let rho = fx.sorted_with_density();
+    let n = fx.n;
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
+    let mut acc = vec![Vec4::ZERO; n];
+    cpu::viscosity::viscosity(&ctx, &p.vel, &rho, &mut acc);
+    fx.run(Pipe::Viscosity, n);
+    fx.assert_vec4("viscosity, no-slip", "accel", &acc);
+    let free = SimUniforms { no_slip: 0, ..st.u };
+    let free_ctx = Ctx { u: &free, ..ctx };
+    let mut acc_free = vec![Vec4::ZERO; n];
+    cpu::viscosity::viscosity(&free_ctx, &p.vel, &rho, &mut acc_free);
+    let changed = (0..n)
+        .filter(|&i| (acc[i] - acc_free[i]).length() > 1e-3 * acc_free[i].length().max(1e-3))
+        .count();
+    assert!(
+        changed > 0 && changed < n,
+        "the walls change the fluid at them only ({changed} of {n})"
+    );
 }
 
 #[test]

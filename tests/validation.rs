@@ -68,18 +68,20 @@ fn dam_break_dfsph_matches_martin_and_moyce() {
         r.best_shift,
         r.height_error_mean_pct
     );
-    // SPH runs ahead of the experiment, whose gate took time to lift: the stated shift helps
+    // On the no-slip floor the front no longer runs ahead: 4.2 % with a best shift of 0.015
+    // (on a free-slip floor 9.5 % and 0.19, which the gate's lifting was thought to explain)
     assert!(
-        r.front_error_mean_shifted_pct < r.front_error_mean_pct,
-        "shifted {} % against unshifted {} %",
-        r.front_error_mean_shifted_pct,
-        r.front_error_mean_pct
-    );
-    assert!(
-        r.front_error_mean_pct <= 10.0,
+        r.front_error_mean_pct <= 6.0,
         "mean front error {} %",
         r.front_error_mean_pct
     );
+    assert!(r.best_shift <= 0.1, "best shift {}", r.best_shift);
+    assert!(
+        r.height_error_mean_pct <= 10.0,
+        "height error {} %",
+        r.height_error_mean_pct
+    );
+    assert_eq!(r.escaped, 0, "escape corrections");
     assert_eq!(r.mass_loss_pct, 0.0);
     assert_eq!(r.nan_count, 0);
 }

@@ -133,6 +133,7 @@ pub fn scene_file(n: usize, method: Method, tuning: Tuning) -> SceneFile {
         emitters: vec![],
         sinks: vec![],
         regions: vec![],
+        no_slip_walls: vec![],
     }
 }
 

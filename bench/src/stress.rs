@@ -410,6 +410,7 @@ pub fn generate(seed: u64) -> StressCase {
         emitters: emitters.clone(),
         sinks,
         regions: vec![],
+        no_slip_walls: vec![],
     };
 
     // the schedule

@@ -135,7 +135,7 @@ pipes! {
     row!(CoarseProlongKappaV, Coarse, "coarse.wgsl", "prolong_kappa_v", 256,
         [0 U "u", 1 U "g", 2 R "pos", 7 W "s", 9 W "warm", 10 W "cres", 13 W "cvec"]),
     row!(Viscosity, Viscosity, "viscosity.wgsl", "main", 256,
-        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "vel", 5 R "s", 6 W "accel"]),
+        [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 4 R "vel", 5 R "s", 6 W "accel", 7 R "bpos", 8 R "bstart"]),
     row!(SurfaceNormal, SurfaceNormal, "surface_normal.wgsl", "main", 256,
         [0 U "u", 1 U "g", 2 R "pos", 3 R "cell_start", 5 R "s", 6 W "normal"]),
     row!(SurfaceTensionSet, SurfaceTension, "surface_tension.wgsl", "set_accel", 256,

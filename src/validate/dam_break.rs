@@ -1,11 +1,11 @@
 //! The Martin & Moyce (1952) dam break: a water column of width a and height 2a
 //! (a = 0.05715 m) against the back wall of a tank 8a long, as a thin 3D slab (4 dp) between
-//! free-slip side walls. Compares the surge front Z = x_front/a against T = t√(2g/a) over the 15
+//! free-slip side walls, on a no-slip floor ([`NO_SLIP_WALLS`]). Compares the surge front Z = x_front/a against T = t√(2g/a) over the 15
 //! measured points, and the residual column height H = h/(2a) against τ = t√(g/a) for τ ≤ 5.25
 //! (before the wave reflected from the far wall returns).
 
 use super::{CaseConfig, interp, parse_table};
-use crate::scene::Scene;
+use crate::scene::{Face, Scene};
 use crate::solver::Simulation;
 use serde::Serialize;
 
@@ -80,14 +80,22 @@ pub fn scene(cfg: &CaseConfig) -> Scene {
     let n = cfg.resolution.max(4);
     let dp = A / n as f64;
     let w = SLAB as f64 * dp;
-    cfg.scene(
+    let mut scene = cfg.scene(
         &format!("dam-break-{n}"),
         dp,
         [8.0 * A, w, 4.0 * A],
         [A, w, 2.0 * A],
         t_end(),
-    )
+    );
+    scene.file.no_slip_walls = NO_SLIP_WALLS.to_vec();
+    Scene::from_file(scene.file).expect("the dam-break scene is valid by construction")
 }
+
+/// The floor the front runs on sticks (no-slip). The slab's side walls (y) stand for a tank much
+/// wider than the slab, so they slip. The back wall slips too: with it no-slip the residual
+/// column's height error went from 9.9 / 8.8 % to 18.3 / 20.8 % at a/dp = 10 / 20 (2026-12-25),
+/// while the front barely moved (5.6 → 6.0 %, 4.1 → 4.2 %).
+pub const NO_SLIP_WALLS: &[Face] = &[Face::ZMin];
 
 /// Simulated time needed: the last front point or τ = 5.25, whichever is later.
 pub fn t_end() -> f64 {

@@ -87,6 +87,7 @@ impl CaseConfig {
             emitters: vec![],
             sinks: vec![],
             regions: vec![],
+            no_slip_walls: vec![],
         };
         crate::Scene::from_file(file).expect("the validation scenes are valid by construction")
     }
