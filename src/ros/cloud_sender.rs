@@ -3,8 +3,8 @@
 //! Owns: the `fluid/particles` publisher and the pacing. RustDDS sends one sample as an unpaced
 //! burst of datagrams, which floods a stock receiver's socket buffer once a sample is larger
 //! than about 100 KB (docs/ros.md). Separate samples can be paced: the publishing loop hands over a
-//! frame's [`tiles`](crate::ros::point_cloud::tiles) with a time window, and this thread sends
-//! them spread evenly over it, so that the loop never waits on the network.
+//! frame's [`tiles`](crate::ros::point_cloud::tiles) with a time [`window`], and this thread
+//! sends them spread evenly over it, so that the loop never waits on the network.
 //! Reads: frames of tiles. Writes: DDS.
 //!
 //! A frame that comes while the previous one is still going out waits; a third replaces it (a
@@ -21,6 +21,18 @@ use crate::ros::msgs::PointCloud2;
 
 /// The share of the publish period over which a frame's tiles are spread.
 pub const PACE_FRACTION: f64 = 0.8;
+
+/// The longest gap between two tiles (s): at slow publish rates a frame goes out at this pace
+/// instead of over most of a long period. It is the widest gap measured (100 000 points at
+/// 10 Hz: 25 tiles over 80 ms).
+pub const MAX_TILE_GAP: f64 = 3.2e-3;
+
+/// The time over which `tiles` tiles of a frame go out at `rate` Hz: [`PACE_FRACTION`] of the
+/// period, but no more than [`MAX_TILE_GAP`] a tile.
+pub fn window(tiles: usize, rate: f64) -> Duration {
+    let n = tiles.max(1) as f64;
+    Duration::from_secs_f64((PACE_FRACTION / rate).min(n * MAX_TILE_GAP))
+}
 
 #[derive(Default)]
 struct Slot {
@@ -152,5 +164,32 @@ impl Reports {
         } else {
             None
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_frame_spreads_over_most_of_the_period_but_never_slower_than_the_widest_gap() {
+        let ms = |d: Duration| (d.as_secs_f64() * 1e3 * 1e6).round() / 1e6;
+        assert_eq!(
+            ms(window(25, 10.0)),
+            80.0,
+            "100k points at 10 Hz: 3.2 ms a tile"
+        );
+        assert_eq!(
+            ms(window(25, 30.0)),
+            26.666667,
+            "at 30 Hz: most of the period"
+        );
+        assert_eq!(ms(window(250, 2.0)), 400.0, "1M points at 2 Hz");
+        assert_eq!(
+            ms(window(7, 0.1)),
+            22.4,
+            "a slow rate: the widest gap, not 8 s"
+        );
+        assert_eq!(ms(window(0, 30.0)), 3.2);
     }
 }

@@ -17,7 +17,7 @@ use tokio::sync::watch;
 use tokio::time::MissedTickBehavior;
 
 use crate::ros::args::ArgsError;
-use crate::ros::cloud_sender::PACE_FRACTION;
+use crate::ros::cloud_sender;
 use crate::ros::lifecycle::LifecycleServer;
 use crate::ros::msgs::{self, Header, Time};
 use crate::ros::parameters::{ParameterServer, ParameterServerOptions, SetupError};
@@ -225,10 +225,9 @@ impl Frames {
             Ok(cloud) => {
                 let stats = stats_msg(snap, header.clone(), self.frame, cloud.width as usize);
                 self.record(&cloud, &stats);
-                let window = Duration::from_secs_f64(PACE_FRACTION / self.settings.publish_rate);
-                self.pubs
-                    .cloud
-                    .send(tiles(cloud, self.settings.cloud_tile_bytes), window);
+                let t = tiles(cloud, self.settings.cloud_tile_bytes);
+                let window = cloud_sender::window(t.len(), self.settings.publish_rate);
+                self.pubs.cloud.send(t, window);
                 if let Err(e) = self.pubs.stats.publish(stats) {
                     log::warn!("stats publish: {e}");
                 }
