@@ -3,6 +3,8 @@ buffers: for every header stamp it counts the messages (tiles) and points that c
 and writes that as JSON when its time is up or on SIGTERM. Started by test_large_cloud.py.
 
     cloud_counter.py TOPIC SECONDS reliable|best_effort OUT.json
+
+COUNTER_DEPTH sets its queue (default 10, what a user writes).
 """
 import json
 import os
@@ -32,7 +34,7 @@ def on_cloud(m):
 
 policy = ReliabilityPolicy.RELIABLE if reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
 # what a user writes: depth 10
-node.create_subscription(PointCloud2, topic, on_cloud, QoSProfile(depth=10, reliability=policy))
+node.create_subscription(PointCloud2, topic, on_cloud, QoSProfile(depth=int(os.environ.get("COUNTER_DEPTH", "10")), reliability=policy))
 stop = []
 signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
 started = time.monotonic()
