@@ -31,7 +31,7 @@ pub struct Wrench {
 /// The point torques are taken about: a box's centre, a sphere's centre.
 pub fn centre(o: &Obstacle) -> Vec3 {
     match o {
-        Obstacle::Box { min, max } => (v3(min) + v3(max)) * 0.5,
+        Obstacle::Box { min, max, .. } => (v3(min) + v3(max)) * 0.5,
         Obstacle::Sphere { center, .. } => v3(center),
     }
 }

@@ -90,6 +90,9 @@ pub enum Obstacle {
         min: [f64; 3],
         /// Upper corner (m).
         max: [f64; 3],
+        /// Its name in topics (`fluid/bodies/<name>/wrench`); default `obstacle_<i>`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
     },
     /// A sphere.
     Sphere {
@@ -97,14 +100,23 @@ pub enum Obstacle {
         center: [f64; 3],
         /// Radius (m).
         radius: f64,
+        /// Its name in topics (`fluid/bodies/<name>/wrench`); default `obstacle_<i>`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
     },
 }
 
 impl Obstacle {
+    /// Its name in topics: the scene's, or `obstacle_<i>` for the `i`-th obstacle without one.
+    pub fn name(&self, i: usize) -> String {
+        let (Obstacle::Box { name, .. } | Obstacle::Sphere { name, .. }) = self;
+        name.clone().unwrap_or_else(|| format!("obstacle_{i}"))
+    }
+
     /// Signed distance from `p` to the obstacle surface (negative inside).
     pub fn sdf(&self, p: Vec3) -> f32 {
         match self {
-            Obstacle::Box { min, max } => {
+            Obstacle::Box { min, max, .. } => {
                 let lo = v3(min);
                 let hi = v3(max);
                 let c = (lo + hi) * 0.5;
@@ -112,7 +124,7 @@ impl Obstacle {
                 let q = (p - c).abs() - e;
                 q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
             }
-            Obstacle::Sphere { center, radius } => (p - v3(center)).length() - *radius as f32,
+            Obstacle::Sphere { center, radius, .. } => (p - v3(center)).length() - *radius as f32,
         }
     }
 
@@ -121,7 +133,7 @@ impl Obstacle {
     /// (+z at the centre). For the wall contact of stage `integrate`; WGSL twin `sdf_normal`.
     pub fn normal(&self, p: Vec3) -> Vec3 {
         match self {
-            Obstacle::Box { min, max } => {
+            Obstacle::Box { min, max, .. } => {
                 let (lo, hi) = (v3(min), v3(max));
                 let r = p - (lo + hi) * 0.5;
                 let q = r.abs() - (hi - lo) * 0.5;
@@ -148,8 +160,8 @@ impl Obstacle {
     /// The bounding box (min, max).
     pub fn bounds(&self) -> (Vec3, Vec3) {
         match self {
-            Obstacle::Box { min, max } => (v3(min), v3(max)),
-            Obstacle::Sphere { center, radius } => {
+            Obstacle::Box { min, max, .. } => (v3(min), v3(max)),
+            Obstacle::Sphere { center, radius, .. } => {
                 let r = Vec3::splat(*radius as f32);
                 (v3(center) - r, v3(center) + r)
             }
@@ -369,11 +381,31 @@ impl Scene {
             ));
         }
 
+        let mut names = std::collections::BTreeSet::new();
         for (i, o) in file.obstacles.iter().enumerate() {
             let key = format!("obstacles[{i}]");
+            let name = o.name(i);
+            let token = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+                && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+                && !name.contains("__");
+            if !token {
+                return Err(invalid(
+                    format!("{key}.name"),
+                    format!(
+                        "'{name}' is not a ROS name token (a letter, then letters, digits and \
+                         single underscores): it names the topic fluid/bodies/<name>/wrench"
+                    ),
+                ));
+            }
+            if !names.insert(name.clone()) {
+                return Err(invalid(
+                    format!("{key}.name"),
+                    format!("'{name}' names two obstacles"),
+                ));
+            }
             match o {
-                Obstacle::Box { min, max } => check_box(&key, min, max)?,
-                Obstacle::Sphere { center, radius } => {
+                Obstacle::Box { min, max, .. } => check_box(&key, min, max)?,
+                Obstacle::Sphere { center, radius, .. } => {
                     check_finite(&format!("{key}.center"), center)?;
                     if !(radius.is_finite() && *radius > 0.0) {
                         return Err(invalid(

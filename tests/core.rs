@@ -894,6 +894,50 @@ fn no_slip_faces_come_from_the_scene_file() {
     assert!(err.to_string().contains("floor"), "{err}");
 }
 
+/// Obstacle names: the scene's, or `obstacle_<i>`; a name that is no ROS name token, or one
+/// used twice, is a clear error naming the obstacle.
+#[test]
+fn obstacles_are_named_for_their_topics() {
+    let yaml = |obstacles: &str| {
+        format!(
+            "domain: {{min: [0, 0, 0], max: [1, 0.5, 0.5]}}\nparams: {{particle_spacing: 0.05}}\n\
+             fluid_blocks: [{{min: [0, 0, 0], max: [0.2, 0.5, 0.2]}}]\nobstacles:\n{obstacles}"
+        )
+    };
+    let box_ =
+        |name: &str| format!("  - {{type: box, {name}min: [0.5, 0, 0], max: [0.6, 0.1, 0.1]}}\n");
+    let ball = |name: &str| {
+        format!("  - {{type: sphere, {name}center: [0.8, 0.25, 0.3], radius: 0.05}}\n")
+    };
+    let s = Scene::from_yaml(&yaml(&(box_("name: cup, ") + &ball("")))).expect("valid");
+    let names: Vec<String> = (s.file.obstacles.iter().enumerate())
+        .map(|(i, o)| o.name(i))
+        .collect();
+    assert_eq!(names, ["cup", "obstacle_1"]);
+    for bad in [
+        "name: 2cup, ",
+        "name: my cup, ",
+        "name: a__b, ",
+        "name: '', ",
+    ] {
+        let err = Scene::from_yaml(&yaml(&box_(bad))).expect_err(bad);
+        assert!(
+            err.to_string().contains("obstacles[0].name"),
+            "{bad}: {err}"
+        );
+    }
+    let err = Scene::from_yaml(&yaml(&(box_("name: cup, ") + &ball("name: cup, "))))
+        .expect_err("a duplicate");
+    assert!(
+        err.to_string().contains("obstacles[1].name") && err.to_string().contains("two"),
+        "{err}"
+    );
+    // an unnamed obstacle's default cannot be taken by a named one either
+    let err = Scene::from_yaml(&yaml(&(box_("") + &ball("name: obstacle_0, "))))
+        .expect_err("a duplicate default");
+    assert!(err.to_string().contains("obstacles[1].name"), "{err}");
+}
+
 #[test]
 fn the_wall_contact_stops_a_particle_short_of_a_wall() {
     use sph_fluid::cpu::integrate::contact;
@@ -937,6 +981,7 @@ fn the_wall_contact_stops_a_particle_short_of_a_wall() {
     let ball = [Obstacle::Sphere {
         center: [0.5, 0.5, 0.5],
         radius: 0.1,
+        name: None,
     }];
     let x = Vec3::new(0.5, 0.5, 0.605);
     let mut v = Vec3::new(0.2, 0.0, -1.0);
@@ -947,6 +992,7 @@ fn the_wall_contact_stops_a_particle_short_of_a_wall() {
     let block = [Obstacle::Box {
         min: [0.4, 0.0, 0.0],
         max: [0.6, 1.0, 0.2],
+        name: None,
     }];
     let x = Vec3::new(0.395, 0.5, 0.205);
     let mut v = Vec3::new(1.0, 0.0, -1.0);

@@ -366,6 +366,7 @@ fn nozzle_scene(minimal: bool) -> Scene {
             vec![Obstacle::Sphere {
                 center: [0.2, 0.05, 0.05],
                 radius: 0.03,
+                name: None,
             }]
         },
         emitters: if minimal {

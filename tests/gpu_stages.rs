@@ -856,10 +856,12 @@ fn integrate_contact_with_obstacles_matches_cpu() {
         Obstacle::Box {
             min: [1.2 * a, -0.1, 0.0],
             max: [1.5 * a, w + 0.1, 0.6 * a],
+            name: None,
         },
         Obstacle::Sphere {
             center: [1.4 * a, 0.5 * w, 1.3 * a],
             radius: 0.3 * a,
+            name: None,
         },
     ];
     let scene = sph_fluid::Scene::build(scene.file, Some(scene.params)).expect("scene");

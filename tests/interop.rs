@@ -159,7 +159,7 @@ fn fill_levels_of_the_scenes_regions() {
     );
 }
 
-/// `fluid/bodies/obstacle_0/wrench` for a box under water (the shipped buoyancy.yaml): the
+/// `fluid/bodies/box/wrench` (the obstacle's name) for a box under water (the shipped buoyancy.yaml): the
 /// buoyancy, with the cloud's frame and stamp.
 #[test]
 fn a_submerged_box_reports_its_wrench() {

@@ -204,7 +204,7 @@ pub fn render_frame(
         .map_err(plot_err)?;
     for o in &scene.file.obstacles {
         match o {
-            Obstacle::Box { min, max } => {
+            Obstacle::Box { min, max, .. } => {
                 chart
                     .draw_series(std::iter::once(Rectangle::new(
                         [(min[0], min[2]), (max[0], max[2])],
@@ -212,7 +212,7 @@ pub fn render_frame(
                     )))
                     .map_err(plot_err)?;
             }
-            Obstacle::Sphere { center, radius } => {
+            Obstacle::Sphere { center, radius, .. } => {
                 let pts: Vec<(f64, f64)> = (0..=64)
                     .map(|k| {
                         let a = k as f64 / 64.0 * std::f64::consts::TAU;

@@ -133,6 +133,7 @@ pub fn variant_scene(variant: &str, n: usize, method: Method) -> Scene {
         f.obstacles.push(Obstacle::Box {
             min: [1.8 * l, 0.2 * l, 0.0],
             max: [2.1 * l, 0.8 * l, 0.3 * l],
+            name: None,
         });
     }
     // the same capacity everywhere, so no buffer differs in size

@@ -273,7 +273,11 @@ pub fn generate(seed: u64) -> StressCase {
                     min[a] = s;
                     max[a] = (s + e).min(dmax[a]);
                 }
-                Obstacle::Box { min, max }
+                Obstacle::Box {
+                    min,
+                    max,
+                    name: None,
+                }
             } else {
                 let r = rng.range(1.5, 4.0) * dp;
                 let c = [
@@ -284,6 +288,7 @@ pub fn generate(seed: u64) -> StressCase {
                 Obstacle::Sphere {
                     center: c,
                     radius: r,
+                    name: None,
                 }
             };
             let clear = blocks.iter().all(|b| {

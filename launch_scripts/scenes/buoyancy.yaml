@@ -1,5 +1,5 @@
 # A box held fixed under water: the fluid's force on it is published on
-# fluid/bodies/obstacle_0/wrench (about rho g V = 3.77 N upwards at rest).
+# fluid/bodies/box/wrench (about rho g V = 3.77 N upwards at rest).
 # A 0.2 m tank, the box 8 x 8 x 6 cm at mid depth; the fluid fills the rest in five blocks.
 name: buoyancy
 domain:
@@ -16,4 +16,4 @@ fluid_blocks:
   - {min: [0.06, 0.0, 0.06], max: [0.14, 0.06, 0.12]}  # -y
   - {min: [0.06, 0.14, 0.06], max: [0.14, 0.2, 0.12]}  # +y
 obstacles:
-  - {type: box, min: [0.06, 0.06, 0.06], max: [0.14, 0.14, 0.12]}
+  - {type: box, name: box, min: [0.06, 0.06, 0.06], max: [0.14, 0.14, 0.12]}

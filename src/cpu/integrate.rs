@@ -160,7 +160,7 @@ pub const GUARD_PASSES: usize = 4;
 /// at edges, where a finite-difference normal is not), spheres radially.
 pub fn push_out(o: &Obstacle, x: Vec3, lo: Vec3, hi: Vec3) -> Option<(Vec3, Vec3)> {
     match o {
-        Obstacle::Box { min, max } => {
+        Obstacle::Box { min, max, .. } => {
             let (bmin, bmax) = (crate::scene::v3(min), crate::scene::v3(max));
             if !(x.cmpgt(bmin).all() && x.cmplt(bmax).all()) {
                 return None;
@@ -183,7 +183,7 @@ pub fn push_out(o: &Obstacle, x: Vec3, lo: Vec3, hi: Vec3) -> Option<(Vec3, Vec3
             }
             best.map(|(_, y, n)| (y, n))
         }
-        Obstacle::Sphere { center, radius } => {
+        Obstacle::Sphere { center, radius, .. } => {
             let c = crate::scene::v3(center);
             let r = *radius as f32;
             let d = x - c;

@@ -272,7 +272,7 @@ impl GpuObstacle {
     /// The GPU form of an obstacle (the same f32 casts as `Obstacle::sdf`).
     pub fn new(o: &Obstacle) -> Self {
         match o {
-            Obstacle::Box { min, max } => {
+            Obstacle::Box { min, max, .. } => {
                 let (lo, hi) = (v3(min), v3(max));
                 GpuObstacle {
                     a: lo.extend(0.0).into(),
@@ -281,7 +281,7 @@ impl GpuObstacle {
                     _p: [0; 3],
                 }
             }
-            Obstacle::Sphere { center, radius } => {
+            Obstacle::Sphere { center, radius, .. } => {
                 let c = v3(center);
                 GpuObstacle {
                     a: c.extend(*radius as f32).into(),

@@ -190,7 +190,7 @@ struct Frames {
     /// The scene's regions (`fluid/fill_levels`), the particle spacing (m) and the domain
     /// (min, max; the voxel lattice starts at its lower corner).
     regions: Vec<crate::regions::Region>,
-    /// The scene's obstacles (`fluid/bodies/obstacle_<i>/wrench`).
+    /// The scene's obstacles (`fluid/bodies/<name>/wrench`).
     obstacles: Vec<crate::scene::Obstacle>,
     dp: f64,
     domain: ([f64; 3], [f64; 3]),
@@ -385,7 +385,10 @@ pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
     let dp = cfg.scene.params.particle_spacing;
     let domain = (cfg.scene.file.domain.min, cfg.scene.file.domain.max);
     let obstacles = cfg.scene.file.obstacles.clone();
-    let outputs = (!regions.is_empty(), obstacles.len(), capacity);
+    let bodies: Vec<String> = (obstacles.iter().enumerate())
+        .map(|(i, o)| o.name(i))
+        .collect();
+    let outputs = (!regions.is_empty(), &bodies[..], capacity);
     let pubs = Publishers::create((&context, &mut node), &cfg.ros, &ns, &settings, outputs)?;
     let clock = NodeClock::default();
     clock.set_use_sim_time(settings.use_sim_time);

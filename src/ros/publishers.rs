@@ -1,6 +1,6 @@
 //! What the node publishes: the cloud (`fluid/particles`), `fluid/stats`, `/diagnostics`,
 //! (with `publish_clock`) `/clock`, (when the scene has regions) `fluid/fill_levels`, (for each
-//! obstacle) `fluid/bodies/obstacle_<i>/wrench`, and the messages built from a solver
+//! obstacle) `fluid/bodies/<name>/wrench`, and the messages built from a solver
 //! [`Snapshot`].
 //!
 //! Reads: snapshots, settings. Writes: DDS.
@@ -43,13 +43,14 @@ pub struct Publishers {
     pub fill_levels: Option<Publisher<FillLevels>>,
     /// `fluid/voxels` (published while `voxel_size` > 0).
     pub voxels: Publisher<PointCloud2>,
-    /// `fluid/bodies/obstacle_<i>/wrench`, one per obstacle of the scene, in its order.
+    /// `fluid/bodies/<name>/wrench`, one per obstacle of the scene, in its order.
     pub wrenches: Vec<Publisher<WrenchStamped>>,
 }
 
-/// The wrench topic of obstacle `i` (its index in the scene's `obstacles`), before namespacing.
-pub fn wrench_topic(i: usize) -> String {
-    format!("fluid/bodies/obstacle_{i}/wrench")
+/// The wrench topic of an obstacle named `name` ([`crate::scene::Obstacle::name`]), before
+/// namespacing.
+pub fn wrench_topic(name: &str) -> String {
+    format!("fluid/bodies/{name}/wrench")
 }
 
 fn publisher<M: ros2_client::Message>(
@@ -147,14 +148,15 @@ fn cloud_topic(
 
 impl Publishers {
     /// Creates every publisher, with the command line's remaps under namespace `ns`;
-    /// `fluid/fill_levels` only when `regions` is true, one wrench topic per obstacle, and the
-    /// cloud's history for a scene of `capacity` particles.
+    /// `fluid/fill_levels` only when `regions` is true, one wrench topic per name in `bodies`
+    /// (the obstacles', in the scene's order), and the cloud's history for a scene of
+    /// `capacity` particles.
     pub fn create(
         (context, node): (&Context, &mut Node),
         ros: &RosArgs,
         ns: &str,
         settings: &NodeSettings,
-        (regions, obstacles, capacity): (bool, usize, usize),
+        (regions, bodies, capacity): (bool, &[String], usize),
     ) -> Result<Publishers, NodeError> {
         // Resolved here, absolute: ros2-client 0.12.1 resolves a relative name under the root
         // namespace to `//name`, which no ROS peer matches.
@@ -192,9 +194,10 @@ impl Publishers {
             None
         };
         let wrench_type = ("geometry_msgs", "WrenchStamped");
-        let wrenches = (0..obstacles)
-            .map(|i| {
-                let name = resolve(ros.remap(&wrench_topic(i), ns), ns);
+        let wrenches = bodies
+            .iter()
+            .map(|b| {
+                let name = resolve(ros.remap(&wrench_topic(b), ns), ns);
                 publisher(node, &name, wrench_type, &stats_qos)
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -268,7 +271,7 @@ pub fn fill_levels_msg(
     }
 }
 
-/// The `fluid/bodies/obstacle_<i>/wrench` messages of a snapshot, one per obstacle: the force
+/// The `fluid/bodies/<name>/wrench` messages of a snapshot, one per obstacle: the force
 /// (N) and torque (N·m) of the fluid on it, in the axes of `header.frame_id` (the world frame),
 /// the torque about that frame's origin as WrenchStamped expects (shifted from the obstacle's
 /// centre `c`: τ + c × F).

@@ -87,6 +87,7 @@ pub fn scene(cfg: &CaseConfig) -> Scene {
     f.obstacles = vec![Obstacle::Box {
         min: lo.map(|x| x + s),
         max: hi.map(|x| x - s),
+        name: None,
     }];
     Scene::from_file(scene.file).expect("the Archimedes scene is valid by construction")
 }
@@ -98,7 +99,7 @@ pub fn run(
 ) -> Result<(ArchimedesResult, Simulation), crate::solver::SolverError> {
     let scene = scene(cfg);
     let volume = match &scene.file.obstacles[0] {
-        Obstacle::Box { min, max } => (0..3).map(|a| max[a] - min[a]).product::<f64>(),
+        Obstacle::Box { min, max, .. } => (0..3).map(|a| max[a] - min[a]).product::<f64>(),
         Obstacle::Sphere { .. } => unreachable!("the case's obstacle is a box"),
     };
     let mut sim = cfg.simulation(scene)?;

@@ -1,5 +1,5 @@
 """What a controller reads for a body in the liquid, for buoyancy.yaml at 2 cm: a box held fixed
-under water. fluid/bodies/obstacle_0/wrench (geometry_msgs/WrenchStamped) arrives with each
+under water. fluid/bodies/box/wrench (geometry_msgs/WrenchStamped, the obstacle's name) arrives with each
 cloud, with the cloud's frame and stamp. Once the tank has settled, the force is the box's
 buoyancy, rho g V upwards, with no sideways part, and the torque is the one about the frame's
 origin (c x F, c the box's centre). A scene has one wrench topic per obstacle and no more."""
@@ -16,7 +16,7 @@ SETTLED = 1.0  # simulated seconds before the force is averaged
 
 node = start("wrench_check")
 wrenches, stats = [], []
-topic = "/fluid/bodies/obstacle_0/wrench"
+topic = "/fluid/bodies/box/wrench"
 node.create_subscription(WrenchStamped, topic, wrenches.append, 10)
 node.create_subscription(FluidStats, "/fluid/stats", stats.append, 10)
 ok = spin_until(node, lambda: len(stats) >= 2 and stats[-1].sim_time > SETTLED + 0.5, timeout=240)
