@@ -67,9 +67,9 @@ impl CloudSender {
         })
     }
 
-    /// Hands over one frame's tiles, to be sent spread over `window`. Replaces a frame that has
-    /// not started going out yet; returns true when it did.
-    pub fn send(&self, tiles: Vec<PointCloud2>, window: Duration) -> bool {
+    /// Hands over one frame's tiles, to be sent spread over `window`. Replaces (and reports) a
+    /// frame that has not started going out yet.
+    pub fn send(&self, tiles: Vec<PointCloud2>, window: Duration) {
         let mut slot = self.shared.slot.lock().unwrap_or_else(|e| e.into_inner());
         let replaced = slot.next.replace((tiles, window)).is_some();
         drop(slot);
@@ -87,7 +87,6 @@ impl CloudSender {
             }
         }
         self.shared.wake.notify_one();
-        replaced
     }
 }
 

@@ -289,15 +289,12 @@ fn rebuild(
 /// The start-up/changed-size warning, if one message of the configured cloud can be too big
 /// for a stock receiver: the whole cloud, or with `cloud_tile_bytes` > 0 its largest tile.
 pub fn cloud_size_warning(settings: &NodeSettings, capacity: usize) -> Option<String> {
-    let points = if settings.cloud_max_points == 0 {
-        capacity
-    } else {
-        settings.cloud_max_points.min(capacity)
-    };
-    let cloud = data_len(points, settings.cloud_fields.len());
+    let points = settings.max_cloud_points(capacity);
+    let fields = settings.cloud_fields.len();
+    let cloud = data_len(points, fields);
     let bytes = match settings.cloud_tile_bytes {
         0 => cloud,
-        t => cloud.min(t.max(4 * settings.cloud_fields.len())),
+        t => cloud.min(t.max(data_len(1, fields))),
     };
     (bytes > STOCK_RECEIVER_LIMIT).then(|| {
         format!(
@@ -307,7 +304,7 @@ pub fn cloud_size_warning(settings: &NodeSettings, capacity: usize) -> Option<St
              receive nothing. Send the cloud in tiles (cloud_tile_bytes:=64000, the default), or on \
              every receiving host run `{SYSCTL_HINT}`, or record with the built-in recorder \
              (record:=DIR)",
-            settings.cloud_fields.len(),
+            fields,
             settings.cloud_tile_bytes
         )
     })

@@ -21,7 +21,7 @@ use crate::ros::msgs::{
     PointCloud2, Time, Vector3, Wrench, WrenchStamped,
 };
 use crate::ros::node::{NodeError, dds};
-use crate::ros::point_cloud::tile_count;
+use crate::ros::point_cloud::{data_len, tile_count};
 use crate::ros::solver_thread::Snapshot;
 use crate::ros::store::NodeSettings;
 
@@ -88,11 +88,8 @@ pub const CLOUD_DEADLINE: Duration = Duration::from_millis(5);
 /// unless `qos.depth` asks for more. While a reliable reader holds the history full, a write
 /// waits at most 10 ms and is then dropped, so that the tiles keep near their schedule.
 fn cloud_qos(settings: &NodeSettings, capacity: usize) -> (QosProfile, usize) {
-    let points = match settings.cloud_max_points {
-        0 => capacity,
-        m => m.min(capacity),
-    };
-    let step = 4 * settings.cloud_fields.len();
+    let points = settings.max_cloud_points(capacity);
+    let step = data_len(1, settings.cloud_fields.len());
     let tiles = tile_count(points, step, settings.cloud_tile_bytes);
     let depth = settings
         .qos_depth

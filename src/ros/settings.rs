@@ -88,6 +88,15 @@ impl NodeSettings {
         self.qos_reliability == RELIABILITY[1]
     }
 
+    /// The most points one frame of the cloud carries in a scene of `capacity` particles
+    /// (`cloud_max_points`, 0 = every particle).
+    pub fn max_cloud_points(&self, capacity: usize) -> usize {
+        match self.cloud_max_points {
+            0 => capacity,
+            m => m.min(capacity),
+        }
+    }
+
     /// Worker threads of the CPU solver (`solver_threads`, 0 = all cores but one).
     pub fn threads(&self) -> usize {
         if self.solver_threads == 0 {
