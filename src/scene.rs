@@ -49,6 +49,28 @@ pub enum SceneError {
     },
 }
 
+/// Records `name` among the names of its kind seen so far; a second use is an error at `key`.
+fn claim_name(
+    seen: &mut std::collections::HashSet<String>,
+    key: String,
+    name: &str,
+) -> Result<(), SceneError> {
+    if seen.insert(name.to_string()) {
+        Ok(())
+    } else {
+        Err(invalid(key, format!("duplicate name '{name}'")))
+    }
+}
+
+/// A ROS parameter name token: letters, digits and '_', not starting with a digit. Emitter and
+/// sink names are parameter name tokens (`emitters.<name>.*`); obstacle names are topic name
+/// tokens, which are also not allowed a leading or doubled '_'.
+pub fn is_name_token(n: &str) -> bool {
+    !n.is_empty()
+        && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && !n.starts_with(|c: char| c.is_ascii_digit())
+}
+
 fn invalid(key: impl Into<String>, message: impl Into<String>) -> SceneError {
     SceneError::Invalid {
         key: key.into(),
@@ -381,13 +403,12 @@ impl Scene {
             ));
         }
 
-        let mut names = std::collections::BTreeSet::new();
+        let mut names = std::collections::HashSet::new();
         for (i, o) in file.obstacles.iter().enumerate() {
             let key = format!("obstacles[{i}]");
             let name = o.name(i);
-            let token = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
-                && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
-                && !name.contains("__");
+            // a topic name token: a parameter name token without a leading or doubled '_'
+            let token = is_name_token(&name) && !name.starts_with('_') && !name.contains("__");
             if !token {
                 return Err(invalid(
                     format!("{key}.name"),
@@ -397,12 +418,7 @@ impl Scene {
                     ),
                 ));
             }
-            if !names.insert(name.clone()) {
-                return Err(invalid(
-                    format!("{key}.name"),
-                    format!("'{name}' names two obstacles"),
-                ));
-            }
+            claim_name(&mut names, format!("{key}.name"), &name)?;
             match o {
                 Obstacle::Box { min, max, .. } => check_box(&key, min, max)?,
                 Obstacle::Sphere { center, radius, .. } => {
@@ -474,12 +490,7 @@ impl Scene {
         for (i, e) in file.emitters.iter().enumerate() {
             e.check()
                 .map_err(|m| invalid(format!("emitters[{i}]"), m))?;
-            if !names.insert(e.name.clone()) {
-                return Err(invalid(
-                    format!("emitters[{i}].name"),
-                    format!("duplicate name '{}'", e.name),
-                ));
-            }
+            claim_name(&mut names, format!("emitters[{i}].name"), &e.name)?;
             if !inside(v3(&e.position), dmin, dmax) {
                 return Err(invalid(
                     format!("emitters[{i}].position"),
@@ -490,23 +501,13 @@ impl Scene {
         let mut snames = std::collections::HashSet::new();
         for (i, s) in file.sinks.iter().enumerate() {
             s.check().map_err(|m| invalid(format!("sinks[{i}]"), m))?;
-            if !snames.insert(s.name.clone()) {
-                return Err(invalid(
-                    format!("sinks[{i}].name"),
-                    format!("duplicate name '{}'", s.name),
-                ));
-            }
+            claim_name(&mut snames, format!("sinks[{i}].name"), &s.name)?;
         }
 
         let mut rnames = std::collections::HashSet::new();
         for (i, r) in file.regions.iter().enumerate() {
             r.check().map_err(|m| invalid(format!("regions[{i}]"), m))?;
-            if !rnames.insert(r.name.clone()) {
-                return Err(invalid(
-                    format!("regions[{i}].name"),
-                    format!("duplicate name '{}'", r.name),
-                ));
-            }
+            claim_name(&mut rnames, format!("regions[{i}].name"), &r.name)?;
         }
 
         let n0 = positions.len();

@@ -929,7 +929,8 @@ fn obstacles_are_named_for_their_topics() {
     let err = Scene::from_yaml(&yaml(&(box_("name: cup, ") + &ball("name: cup, "))))
         .expect_err("a duplicate");
     assert!(
-        err.to_string().contains("obstacles[1].name") && err.to_string().contains("two"),
+        err.to_string().contains("obstacles[1].name")
+            && err.to_string().contains("duplicate name 'cup'"),
         "{err}"
     );
     // an unnamed obstacle's default cannot be taken by a named one either

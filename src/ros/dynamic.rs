@@ -177,12 +177,8 @@ pub(crate) fn split_dynamic<'a>(
     (valid_name(n) && fields.contains(&f)).then_some((n, f))
 }
 
-/// Emitter and sink names: ROS parameter name tokens.
-pub fn valid_name(n: &str) -> bool {
-    !n.is_empty()
-        && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
-        && !n.starts_with(|c: char| c.is_ascii_digit())
-}
+/// Emitter and sink names: ROS parameter name tokens ([`crate::scene::is_name_token`]).
+pub use crate::scene::is_name_token as valid_name;
 
 fn arr3(v: &ParamValue, what: &str) -> Result<[f64; 3], String> {
     match v {
