@@ -155,6 +155,26 @@ impl Fx {
     }
 }
 
+/// Stage `viscosity` on the CPU under `ctx`.
+fn cpu_viscosity(ctx: &Ctx<'_>, vel: &[Vec4], rho: &[f32]) -> Vec<Vec4> {
+    let mut acc = vec![Vec4::ZERO; ctx.n];
+    cpu::viscosity::viscosity(ctx, vel, rho, &mut acc);
+    acc
+}
+
+impl Fx {
+    /// Sorts with density, runs stage `viscosity` on both backends and asserts that they match
+    /// (as `name`); returns the density, the CPU copy and its accelerations.
+    fn viscosity_matches(&mut self, name: &str) -> (Vec<f32>, Sorted, Vec<Vec4>) {
+        let rho = self.sorted_with_density();
+        let st = self.copy();
+        let acc = cpu_viscosity(&st.ctx(), &st.p.vel, &rho);
+        self.run(Pipe::Viscosity, self.n);
+        self.assert_vec4(name, "accel", &acc);
+        (rho, st, acc)
+    }
+}
+
 fn col(s: &[[f32; 4]], k: usize) -> Vec<f32> {
     s.iter().map(|v| v[k]).collect()
 }
@@ -710,14 +730,9 @@ fn viscosity_and_surface_tension_match_cpu() {
     }) else {
         return;
     };
-    let rho = fx.sorted_with_density();
     let n = fx.n;
-    let st = fx.copy();
-    let (p, ctx) = (&st.p, st.ctx());
-    let mut acc = vec![Vec4::ZERO; n];
-    cpu::viscosity::viscosity(&ctx, &p.vel, &rho, &mut acc);
-    fx.run(Pipe::Viscosity, n);
-    fx.assert_vec4("viscosity", "accel", &acc);
+    let (rho, st, mut acc) = fx.viscosity_matches("viscosity");
+    let ctx = st.ctx();
     let mut nrm = vec![Vec4::ZERO; n];
     cpu::surface_normal::surface_normal(&ctx, &rho, &mut nrm);
     fx.run(Pipe::SurfaceNormal, n);
@@ -742,18 +757,17 @@ fn viscosity_with_no_slip_walls_matches_cpu() {
     }) else {
         return;
     };
-    let rho = fx.sorted_with_density();
     let n = fx.n;
-    let st = fx.copy();
-    let (p, ctx) = (&st.p, st.ctx());
-    let mut acc = vec![Vec4::ZERO; n];
-    cpu::viscosity::viscosity(&ctx, &p.vel, &rho, &mut acc);
-    fx.run(Pipe::Viscosity, n);
-    fx.assert_vec4("viscosity, no-slip", "accel", &acc);
+    let (rho, st, acc) = fx.viscosity_matches("viscosity, no-slip");
     let free = SimUniforms { no_slip: 0, ..st.u };
-    let free_ctx = Ctx { u: &free, ..ctx };
-    let mut acc_free = vec![Vec4::ZERO; n];
-    cpu::viscosity::viscosity(&free_ctx, &p.vel, &rho, &mut acc_free);
+    let acc_free = cpu_viscosity(
+        &Ctx {
+            u: &free,
+            ..st.ctx()
+        },
+        &st.p.vel,
+        &rho,
+    );
     let changed = (0..n)
         .filter(|&i| (acc[i] - acc_free[i]).length() > 1e-3 * acc_free[i].length().max(1e-3))
         .count();
