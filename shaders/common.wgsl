@@ -126,6 +126,7 @@ struct Control {
     meas_err: f32,       // measured mean compression at the start of the step (fraction)
     meas_max_bits: u32,  // bit pattern of the largest measured compression
     contacts: u32,       // wall contacts (velocities limited before a wall)
+    kappa_max_bits: u32, // bit pattern of the largest DFSPH kappa at the start of the step
 }
 
 // Word indices of Control, for stages that view it as array<atomic<u32>>.
@@ -141,6 +142,7 @@ const CTRL_VMAX: u32 = 14u;
 const CTRL_AMAX: u32 = 15u;
 const CTRL_MEASMAX: u32 = 17u;
 const CTRL_CONTACTS: u32 = 18u;
+const CTRL_KAPMAX: u32 = 19u;
 
 // Elements one `reduce` workgroup sums (256 threads x 8).
 const REDUCE_ELEMS: u32 = 2048u;

@@ -2,8 +2,10 @@
 // (deterministic on a given device): each workgroup sums REDUCE_ELEMS per-particle errors into
 // partials[wg]; `control` adds the partials. `sum_err` sums s.w (the DFSPH solves' residuals);
 // `sum_excess` sums the measured compression max(rho - rho0, 0) / rho0 and takes its largest
-// value and, for WCSPH, the largest |a| (amag), each through one atomicMax per workgroup on the
-// f32 bits (exact). Reads: u, s, amag. Writes: partials, ctrl.a_max_bits, ctrl.meas_max_bits.
+// value and, for WCSPH, the largest |a| (amag) or, for DFSPH, the largest kappa of the last
+// density solve (warm.x: the liquid's pressure head, which `dfsph_linear_solver = auto` reads),
+// each through one atomicMax per workgroup on the f32 bits (exact; kappa >= 0). Reads: u, s,
+// amag, warm. Writes: partials, ctrl.a_max_bits, ctrl.meas_max_bits, ctrl.kappa_max_bits.
 // CPU twin: cpu/mod.rs `mean`, common::max.
 
 var<workgroup> sums: array<f32, 256>;
@@ -61,6 +63,8 @@ fn sum_excess(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_i
             mc = max(mc, c);
             if (u.method == 1u) {
                 mx = max(mx, amag[i]);
+            } else if (u.method == 0u) {
+                mx = max(mx, warm[i].x);
             }
         }
     }
@@ -70,7 +74,11 @@ fn sum_excess(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_i
     tree(lid.x);
     if (lid.x == 0u) {
         partials[grp] = sums[0];
-        atomicMax(&ctrl[CTRL_AMAX], bitcast<u32>(maxs[0]));
+        if (u.method == 0u) {
+            atomicMax(&ctrl[CTRL_KAPMAX], bitcast<u32>(maxs[0]));
+        } else {
+            atomicMax(&ctrl[CTRL_AMAX], bitcast<u32>(maxs[0]));
+        }
         atomicMax(&ctrl[CTRL_MEASMAX], bitcast<u32>(maxc[0]));
     }
 }

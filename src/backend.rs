@@ -42,6 +42,10 @@ pub struct BackendReport {
     pub meas_err: f64,
     /// The largest such compression (fraction).
     pub meas_max: f32,
+    /// DFSPH: the largest pressure variable κ = p/ρ (m²/s²) at the start of the step, the last
+    /// step's density solve. Over |g|, the depth of the deepest liquid (its pressure head) that
+    /// `dfsph_linear_solver = auto` decides by.
+    pub kappa_max: f32,
     /// False when NaN/Inf appeared.
     pub finite: bool,
     /// The step stopped early because [`StepInput::interrupt`] was raised (CPU backend: at the

@@ -122,16 +122,16 @@ pub struct Simulation {
     interrupt: std::sync::Arc<std::sync::atomic::AtomicBool>,
     /// DFSPH iterations (divergence, density) of the last step.
     last_iters: (u32, u32),
-    /// `dfsph_linear_solver = auto` has handed over to the two-level solve (until a reset).
+    /// `dfsph_linear_solver = auto` runs the two-level solve (the liquid was deep at the start
+    /// and has not yet stayed shallow for [`AUTO_DWELL`] steps), not Jacobi.
     auto_twolevel: bool,
+    /// Consecutive steps at a depth below [`AUTO_SHALLOW`] while `auto_twolevel`.
+    shallow_steps: u32,
+    /// The depth of the deepest liquid, in particle spacings, as the last step's pressure gives
+    /// it ([`Simulation::liquid_depth`]).
+    depth: f64,
     /// Whether each step computes the frame's free-surface flags ([`Simulation::set_surface_flags`]).
     surface_flags: bool,
-    /// The moving average of the iterations per step of the larger DFSPH solve (weight
-    /// [`AUTO_ITERATION_WEIGHT`] per step), which `auto` compares with [`AUTO_ITERATIONS`] (or
-    /// half the cap). The settle phase's steps count too.
-    auto_iterations: f64,
-    /// The moving average (same weight) of the steps with a cap hit.
-    auto_caps: f64,
     /// The velocity damping rate in force (1/s): [`physics::SETTLE_DAMPING`](crate::physics::SETTLE_DAMPING)
     /// while [`Simulation::settle`] runs, 0 otherwise.
     damping: f64,
@@ -139,19 +139,23 @@ pub struct Simulation {
     pub totals: StepStats,
 }
 
-/// The weight of one step in `auto`'s moving averages (from 0 at the start): about 32 steps, so a
-/// splash or an impact that needs many iterations (or one cap hit) for a few steps does not hand
-/// a flow over to the two-level solve: handing over at a dam break's first cap hit cost 2.6× the
-/// wall time at a/dp = 20 on the CPU, for the same front.
-const AUTO_ITERATION_WEIGHT: f64 = 1.0 / 32.0;
-
-/// The average Jacobi iterations per step above which `auto` hands over to the two-level solve
-/// (or half of `dfsph_max_iterations`, if that is lower). The resting tank takes 21 Jacobi
-/// iterations a step at H/dp = 12, where Jacobi holds its pressure to 0.9 %, and 26 and more
-/// (with cap hits from rest) at 24 and beyond, where its level lags; a dam break takes 4. At 20
-/// the tank at 12 was handed over, and its two-level solve then breathed (±25 % bottom pressure
-/// around t = 1 s; docs/solver).
-const AUTO_ITERATIONS: f64 = 25.0;
+/// `dfsph_linear_solver = auto`: the liquid depth at the start, in particle spacings (the
+/// deepest particle's hydrostatic pressure head over dp), from which the two-level solve runs
+/// instead of relaxed Jacobi. On the resting tank (CPU, 2 s) Jacobi misses the pressure by
+/// 0.8–0.9 % at H/dp = 12–20 and by 6.9 % at 48, where the two-level solve gives 0.26–0.44 % at
+/// 12–48 in two iterations a step, in the same or less wall time. In a flow the two-level step
+/// costs more (1.8–1.9× Jacobi's run on the CPU dam breaks at a/dp = 20 and 40, for the same
+/// front), so only liquid deeper than the 20-dp columns of the common test resolutions starts on
+/// it (docs/solver).
+pub const AUTO_DEEP: f64 = 22.0;
+/// The depth (the pressure head κ_max/|g| over dp of the last step) below which `auto` hands a
+/// two-level run back to Jacobi, once it has stayed there for [`AUTO_DWELL`] steps: a dam break
+/// that has spread. It never hands over the other way during a run: a two-level solve that took
+/// over Jacobi's lagging pressure mid-run breathed (±25 % at H/dp = 12) or stayed off for more
+/// than a second (9 % at 48), and Jacobi's first steps from rest read 3× the depth.
+pub const AUTO_SHALLOW: f64 = 13.0;
+/// See [`AUTO_SHALLOW`]: single steps of a falling column read a third of its depth.
+pub const AUTO_DWELL: u32 = 16;
 
 /// How far below dt_min·… a rollback may halve before giving up.
 const MAX_ROLLBACKS: u32 = 24;
@@ -260,6 +264,10 @@ impl Simulation {
         }
         let mut particles = Particles::new(scene.capacity, &positions, &scene.velocities);
         hydrostatic_kappa(&mut particles, &params);
+        // the first solve starts from DENSITY_WARM_START of this κ: the hydrostatic one
+        let kappa0 = particles.kappa[..particles.n]
+            .iter()
+            .fold(0.0, |m: f32, &k| m.max(k * DENSITY_WARM_START));
         let v0 = particles.vel[..particles.n]
             .iter()
             .map(|v| v.truncate().length())
@@ -281,9 +289,9 @@ impl Simulation {
             last_iters: (0, 0),
             damping: 0.0,
             auto_twolevel: false,
+            shallow_steps: 0,
+            depth: 0.0,
             surface_flags: false,
-            auto_iterations: 0.0,
-            auto_caps: 0.0,
             scene,
             params,
             statics,
@@ -303,6 +311,10 @@ impl Simulation {
         };
         sim.derive_constants();
         sim.last_v_max = v0;
+        sim.follow_depth(kappa0);
+        let mut deep = sim.features();
+        deep.linear_solver = LinearSolver::TwoLevel;
+        sim.auto_twolevel = sim.depth >= AUTO_DEEP && sim.backend.supports(&deep).is_ok();
         sim
     }
 
@@ -429,15 +441,14 @@ impl Simulation {
         }
     }
 
-    /// The DFSPH linear solver in force: the parameter's, or for `auto` relaxed Jacobi until its
-    /// iteration count per step, averaged over about 32 steps, passes 25 (or half of
-    /// `dfsph_max_iterations`, the mark at which the iteration rule starts shortening dt, if that
-    /// is lower), or two of about 32 steps stop at the cap (at H/dp = 48 Jacobi's mean-error stop
-    /// is met in 12 iterations a step while its level lags and solves hit the cap); then the
-    /// two-level solve from the next step on, until a reset.
-    /// Jacobi is the cheaper step where it converges in a few iterations (a shallow flow); where
-    /// it does not (a deep column) its pressure level lags, and the two-level solve holds it in
-    /// about two (docs/solver).
+    /// The DFSPH linear solver in force: the parameter's, or for `auto` the two-level solve if
+    /// the liquid was at least [`AUTO_DEEP`] particle spacings deep at the start (or the last
+    /// reset), until its depth has stayed below [`AUTO_SHALLOW`] for [`AUTO_DWELL`] steps, and
+    /// relaxed Jacobi otherwise ([`Simulation::liquid_depth`]). Jacobi is the cheaper step where
+    /// it converges in a few iterations (a shallow flow); in a deep column its pressure level
+    /// lags, and the two-level solve holds it in about two (docs/solver). Deciding by the depth
+    /// at the start means a deep tank never runs Jacobi's first steps, whose lagging pressure the
+    /// two-level solve took over a second to recover from when it took over later.
     pub fn linear_solver(&self) -> LinearSolver {
         match self.params.linear_solver() {
             Some(l) => l,
@@ -771,28 +782,53 @@ impl Simulation {
             p.dfsph_max_density_error,
         ));
         let k = rep.div_iters.max(rep.dens_iters);
-        self.auto_iterations += AUTO_ITERATION_WEIGHT * (f64::from(k) - self.auto_iterations);
-        let capped = f64::from(u8::from(cap_hits > 0));
-        self.auto_caps += AUTO_ITERATION_WEIGHT * (capped - self.auto_caps);
-        // two capped steps within about 32 (one alone is a spike)
-        let struggling = self.auto_iterations > AUTO_ITERATIONS.min(0.5 * f64::from(max))
-            || self.auto_caps > 1.5 * AUTO_ITERATION_WEIGHT;
-        if p.linear_solver().is_none() && !self.auto_twolevel && struggling {
-            let mut f = self.features();
-            f.linear_solver = LinearSolver::TwoLevel;
-            if self.backend.supports(&f).is_ok() {
-                self.auto_twolevel = true;
-                log::info!(
-                    "dfsph_linear_solver auto: at t = {:.3} s Jacobi averaged {:.1} iterations per step (cap {max}), {:.1} % of its steps at the cap; the two-level solve takes over",
-                    self.t,
-                    self.auto_iterations,
-                    100.0 * self.auto_caps
-                );
-            }
-        }
+        self.follow_depth(rep.kappa_max);
         self.iter_factor = (self.iter_factor * crate::physics::dt_iteration_factor(k, max))
             .clamp(crate::physics::DT_ITERATION_FACTOR_MIN, 1.0);
         cap_hits
+    }
+
+    /// The depth of the deepest liquid in particle spacings: the pressure head κ_max/|g| of the
+    /// last DFSPH step (at rest the hydrostatic depth; in an impact more), over dp. 0 without
+    /// gravity.
+    pub fn liquid_depth(&self) -> f64 {
+        self.depth
+    }
+
+    /// Records the depth that `kappa_max` gives and lets `auto` follow it.
+    fn follow_depth(&mut self, kappa_max: f32) {
+        let g = self.params.gravity_vec().length() as f64;
+        self.depth = if g > 0.0 {
+            f64::from(kappa_max) / g / self.params.particle_spacing
+        } else {
+            0.0
+        };
+        self.choose_by_depth();
+    }
+
+    /// `auto`'s state after a step at the last depth: a two-level run hands back to Jacobi once
+    /// the depth has stayed below [`AUTO_SHALLOW`] for [`AUTO_DWELL`] steps (logged while `auto`
+    /// is chosen).
+    fn choose_by_depth(&mut self) {
+        if !self.auto_twolevel {
+            return;
+        }
+        if self.depth >= AUTO_SHALLOW {
+            self.shallow_steps = 0;
+            return;
+        }
+        self.shallow_steps += 1;
+        if self.shallow_steps < AUTO_DWELL {
+            return;
+        }
+        self.auto_twolevel = false;
+        if self.params.linear_solver().is_none() {
+            log::info!(
+                "dfsph_linear_solver auto: at t = {:.3} s the liquid has been under {AUTO_SHALLOW} particle spacings deep for {AUTO_DWELL} steps ({:.1} now); relaxed Jacobi from the next step",
+                self.t,
+                self.depth
+            );
+        }
     }
 
     fn accumulate(&mut self, st: &StepStats) {

@@ -808,49 +808,78 @@ fn every_runtime_parameter_at_its_range_ends_runs() {
     );
 }
 
-/// `dfsph_linear_solver = auto` runs relaxed Jacobi while it converges in a few iterations, hands
-/// over to the two-level solve once its iterations, averaged over about 32 steps, pass half a low
-/// cap, and starts again from Jacobi on a reset.
+/// `dfsph_linear_solver = auto` chooses by the liquid's depth: a shallow dam runs relaxed
+/// Jacobi; a column deeper than `AUTO_DEEP` particle spacings starts on the two-level solve (from
+/// its initial hydrostatic pressure, before any step) and hands back to Jacobi once it has spread
+/// below `AUTO_SHALLOW`; a reset starts from the scene's choice again; a named solve is never
+/// overridden.
 #[test]
-fn the_auto_linear_solver_hands_over_when_jacobi_needs_many_iterations() {
+fn the_auto_linear_solver_follows_the_liquid_depth() {
     use sph_fluid::params::LinearSolver;
+    use sph_fluid::solver::{AUTO_DEEP, AUTO_SHALLOW};
+    let auto = || {
+        vec![(
+            "dfsph_linear_solver".to_string(),
+            ParamValue::String("auto".into()),
+        )]
+    };
     let mut sim = Simulation::new(tiny_dam());
     assert_eq!(sim.linear_solver(), LinearSolver::Jacobi, "the default");
-    sim.set_params(&[(
-        "dfsph_linear_solver".into(),
-        ParamValue::String("auto".into()),
-    )])
-    .expect("valid parameters");
+    sim.set_params(&auto()).expect("valid parameters");
     for _ in 0..20 {
-        let st = sim.step().expect("step");
-        assert_eq!(st.cap_hits, 0, "the tiny dam converges");
+        sim.step().expect("step");
+        assert!(sim.liquid_depth() < AUTO_DEEP, "{}", sim.liquid_depth());
         assert_eq!(
             sim.linear_solver(),
             LinearSolver::Jacobi,
-            "a shallow dam stays on Jacobi"
+            "an 8-dp dam stays on Jacobi"
         );
     }
-    // a cap this low stops the same dam's Jacobi solves unconverged, every step
-    sim.set_params(&[("dfsph_max_iterations".into(), ParamValue::Integer(2))])
-        .expect("valid parameters");
-    let mut handed = None;
-    for k in 0..60 {
-        sim.step().expect("step");
-        if sim.linear_solver() == LinearSolver::TwoLevel {
-            handed.get_or_insert(k);
-        }
-    }
-    assert!(handed.is_some(), "60 capped steps hand over");
+    // a 24-dp column, 4 x 2 particles across, at the end of a tank 1.2 m long
+    let tall = |solve: &str| {
+        Scene::from_yaml(&format!(
+            "name: tall\ndomain: {{min: [0, 0, 0], max: [1.2, 0.04, 0.6]}}\n\
+             params: {{particle_spacing: 0.02, dfsph_linear_solver: {solve}}}\n\
+             fluid_blocks:\n  - {{min: [0, 0, 0], max: [0.08, 0.04, 0.48]}}\n"
+        ))
+        .expect("valid tall scene")
+    };
+    let mut sim = Simulation::new(tall("auto"));
+    assert!(
+        (sim.liquid_depth() - 24.0).abs() < 1.0,
+        "the hydrostatic depth: {}",
+        sim.liquid_depth()
+    );
+    assert_eq!(
+        sim.linear_solver(),
+        LinearSolver::TwoLevel,
+        "a deep column starts on the two-level solve"
+    );
+    sim.step().expect("step");
     assert!(
         sim.last_stages().contains(&Stage::Coarse),
-        "the steps after the hand-over run the coarse stage"
+        "its first step runs the coarse stage"
     );
+    let mut back = None;
+    while sim.time() < 1.0 && back.is_none() {
+        sim.step().expect("step");
+        if sim.linear_solver() == LinearSolver::Jacobi {
+            back = Some(sim.liquid_depth());
+        }
+    }
+    let depth = back.expect("the spread column hands back to Jacobi within 1 s");
+    assert!(depth < AUTO_SHALLOW, "handed back at a depth of {depth}");
     sim.reset().expect("reset");
     assert_eq!(
         sim.linear_solver(),
-        LinearSolver::Jacobi,
-        "a reset starts from Jacobi again"
+        LinearSolver::TwoLevel,
+        "a reset starts from the scene's choice"
     );
+    let mut named = Simulation::new(tall("jacobi"));
+    for _ in 0..5 {
+        named.step().expect("step");
+        assert_eq!(named.linear_solver(), LinearSolver::Jacobi, "named: kept");
+    }
 }
 
 /// The wall contact of stage `integrate`: a particle that would cross a wall face or an obstacle

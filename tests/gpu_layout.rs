@@ -154,7 +154,8 @@ fn control_layout_matches_wgsl() {
             a_max_bits,
             meas_err,
             meas_max_bits,
-            contacts
+            contacts,
+            kappa_max_bits
         ]
     );
     check("Control", std::mem::size_of::<Control>(), rust);

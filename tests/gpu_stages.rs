@@ -1008,6 +1008,11 @@ fn excess_matches_cpu() {
         assert_eq!(meas_max, rep.meas_max, "{method:?}: largest compression");
         let a_max = f32::from_bits(c[0].a_max_bits);
         assert_eq!(a_max, rep.a_max, "{method:?}: largest |a|");
+        let kappa_max = f32::from_bits(c[0].kappa_max_bits);
+        assert_eq!(kappa_max, rep.kappa_max, "{method:?}: largest κ");
+        if method == Method::Dfsph {
+            assert!(rep.kappa_max > 0.0, "DFSPH reduces κ");
+        }
     }
 }
 

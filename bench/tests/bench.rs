@@ -90,7 +90,7 @@ fn pareto_quick_has_every_method_row() {
 /// A few cases pass with each DFSPH linear solver.
 #[test]
 fn stress_few_cases_pass() {
-    for solver in ["jacobi", "twolevel"] {
+    for solver in ["auto", "jacobi", "twolevel"] {
         let o = bench()
             .args(["stress", "--cases", "6", "--seed", "1", "--json"])
             .args(["--linear-solver", solver])

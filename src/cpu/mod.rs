@@ -364,6 +364,9 @@ impl CpuSolver {
                 rep.dens_err = mean(&self.err, n);
                 rep.meas_err = rep.dens_err;
                 rep.meas_max = common::max(&self.err[..n]);
+                if u.method == 0 {
+                    rep.kappa_max = common::max(&self.p.kappa[..n]);
+                }
                 if u.method == 1 {
                     rep.a_max = common::max(&self.amag[..n]);
                 }

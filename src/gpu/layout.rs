@@ -225,6 +225,8 @@ pub struct Control {
     pub meas_max_bits: u32,
     /// Wall contacts.
     pub contacts: u32,
+    /// Bits of the largest DFSPH κ at the start of the step.
+    pub kappa_max_bits: u32,
 }
 
 /// The coarse solve's scalars at the start of `cvec`'s tail (`N_SCALARS` in coarse.wgsl),
@@ -251,7 +253,7 @@ pub fn coarse_vec_len(nodes: u64) -> u64 {
     11 * nodes + COARSE_SCALARS + 2 * coarse_node_groups(nodes)
 }
 
-/// The size of [`Control`], what one step reads back (72 bytes).
+/// The size of [`Control`], what one step reads back (80 bytes).
 pub const CONTROL_BYTES: u64 = std::mem::size_of::<Control>() as u64;
 
 /// Twin of WGSL `Obstacle` (storage, 48 bytes).

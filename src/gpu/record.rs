@@ -583,6 +583,7 @@ impl GpuSolver {
             a_max: f32::from_bits(c.a_max_bits),
             meas_err: f64::from(c.meas_err),
             meas_max: f32::from_bits(c.meas_max_bits),
+            kappa_max: f32::from_bits(c.kappa_max_bits),
             finite: c.nonfinite == 0 && v_max.is_finite(),
             interrupted: false,
         })

@@ -151,7 +151,7 @@ pipes! {
     row!(IntegrateSeed, Integrate, "integrate.wgsl", "main", 256,
         [0 U "ukd", 1 U "g", 2 R "obstacles", 3 R "accel", 4 W "warm", 5 W "vel", 6 W "pos", 7 W "flags", 8 W "s", 9 W "ctrl"]),
     row!(ReduceErr, Reduce, "reduce.wgsl", "sum_err", 256, [0 U "u", 2 R "s", 4 W "partials"]),
-    row!(ReduceExcess, Reduce, "reduce.wgsl", "sum_excess", 256, [0 U "u", 2 R "s", 3 R "amag", 4 W "partials", 5 W "ctrl"]),
+    row!(ReduceExcess, Reduce, "reduce.wgsl", "sum_excess", 256, [0 U "u", 2 R "s", 3 R "amag", 4 W "partials", 5 W "ctrl", 6 R "warm"]),
     row!(ControlInit, Control, "control.wgsl", "solve_init", 1, [0 U "u", 3 W "ctrl", 4 W "args"]),
     row!(ControlDiv, Control, "control.wgsl", "check_div", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
     row!(ControlDens, Control, "control.wgsl", "check_dens", 256, [0 U "u", 1 U "g", 2 R "partials", 3 W "ctrl", 4 W "args"]),
