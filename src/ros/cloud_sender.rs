@@ -9,8 +9,10 @@
 //!
 //! A frame that comes while the previous one is still going out waits; a third replaces it (a
 //! skipped frame, reported in the log). A link slower than the frames so falls behind by whole
-//! frames: a frame is never cut short for a newer one.
+//! frames: a frame is never cut short for a newer one. What it has sent, skipped and failed to
+//! write is counted ([`CloudSender::counts`]) for `/diagnostics`.
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -45,6 +47,24 @@ struct Shared {
     slot: Mutex<Slot>,
     wake: Condvar,
     skip_reports: Mutex<Reports>,
+    frames: AtomicU64,
+    skipped: AtomicU64,
+    sent: AtomicU64,
+    failed: AtomicU64,
+}
+
+/// What the sending thread has done since it started.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CloudCounts {
+    /// Frames handed over.
+    pub frames: u64,
+    /// Frames replaced by a newer one before they went out.
+    pub skipped: u64,
+    /// Messages (tiles) written.
+    pub sent: u64,
+    /// Messages whose write failed (a reliable subscriber that does not acknowledge holds the
+    /// writer's history full).
+    pub failed: u64,
 }
 
 /// The sending thread and the frame waiting for it.
@@ -67,13 +87,26 @@ impl CloudSender {
         })
     }
 
+    /// What has been sent, skipped and failed so far.
+    pub fn counts(&self) -> CloudCounts {
+        let s = &self.shared;
+        CloudCounts {
+            frames: s.frames.load(Ordering::Relaxed),
+            skipped: s.skipped.load(Ordering::Relaxed),
+            sent: s.sent.load(Ordering::Relaxed),
+            failed: s.failed.load(Ordering::Relaxed),
+        }
+    }
+
     /// Hands over one frame's tiles, to be sent spread over `window`. Replaces (and reports) a
     /// frame that has not started going out yet.
     pub fn send(&self, tiles: Vec<PointCloud2>, window: Duration) {
         let mut slot = self.shared.slot.lock().unwrap_or_else(|e| e.into_inner());
         let replaced = slot.next.replace((tiles, window)).is_some();
         drop(slot);
+        self.shared.frames.fetch_add(1, Ordering::Relaxed);
         if replaced {
+            self.shared.skipped.fetch_add(1, Ordering::Relaxed);
             let mut r = self
                 .shared
                 .skip_reports
@@ -126,13 +159,20 @@ fn send_frames(shared: &Shared, publisher: &Publisher<PointCloud2>) {
             if let Some(wait) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
             }
-            if let Err(e) = publisher.publish(tile)
-                && let Some(n) = failed.note()
-            {
-                log::warn!(
-                    "cloud: {n} message(s) not sent ({e}): a reliable subscriber that stops \
-                     acknowledging holds the cloud back until the writer's history is free again"
-                );
+            match publisher.publish(tile) {
+                Ok(()) => {
+                    shared.sent.fetch_add(1, Ordering::Relaxed);
+                }
+                Err(e) => {
+                    shared.failed.fetch_add(1, Ordering::Relaxed);
+                    if let Some(n) = failed.note() {
+                        log::warn!(
+                            "cloud: {n} message(s) not sent ({e}): a reliable subscriber that \
+                             stops acknowledging holds the cloud back until the writer's history \
+                             is free again"
+                        );
+                    }
+                }
             }
         }
     }

@@ -22,7 +22,9 @@ use crate::ros::lifecycle::LifecycleServer;
 use crate::ros::msgs::{self, Header, Time};
 use crate::ros::parameters::{ParameterServer, ParameterServerOptions, SetupError};
 use crate::ros::point_cloud::{CloudField, build_cloud, tiles, voxel_cloud};
-use crate::ros::publishers::{Publishers, diagnostics, fill_levels_msg, stats_msg, wrench_msgs};
+use crate::ros::publishers::{
+    CloudReport, Publishers, diagnostics, fill_levels_msg, stats_msg, wrench_msgs,
+};
 use crate::ros::record::Recorder;
 use crate::ros::services::ControlServices;
 use crate::ros::solver_thread::{Command, Snapshot, SolverThread};
@@ -194,6 +196,8 @@ struct Frames {
     obstacles: Vec<crate::scene::Obstacle>,
     dp: f64,
     domain: ([f64; 3], [f64; 3]),
+    /// The cloud's part of `/diagnostics` (the last frame's size, the sender's counts).
+    cloud_report: CloudReport,
 }
 
 impl Frames {
@@ -225,7 +229,9 @@ impl Frames {
             Ok(cloud) => {
                 let stats = stats_msg(snap, header.clone(), self.frame, cloud.width as usize);
                 self.record(&cloud, &stats);
+                self.cloud_report.points = cloud.width as usize;
                 let t = tiles(cloud, self.settings.cloud_tile_bytes);
+                self.cloud_report.messages = t.len();
                 let window = cloud_sender::window(t.len(), self.settings.publish_rate);
                 self.pubs.cloud.send(t, window);
                 if let Err(e) = self.pubs.stats.publish(stats) {
@@ -455,6 +461,7 @@ pub async fn run(mut cfg: Config) -> Result<(), NodeError> {
         obstacles,
         dp,
         domain,
+        cloud_report: CloudReport::default(),
     };
     let snapshots = solver.snapshots.clone();
     let started = std::time::Instant::now();
@@ -514,7 +521,9 @@ async fn publish_until_shutdown(
             }
             _ = diag_tick.tick() => {
                 let snap = snapshots.borrow().clone();
-                let d = diagnostics(&snap, frames.clock.now(), fqn);
+                frames.cloud_report.before = frames.cloud_report.now;
+                frames.cloud_report.now = frames.pubs.cloud.counts();
+                let d = diagnostics(&snap, &frames.cloud_report, frames.clock.now(), fqn);
                 if let Err(e) = frames.pubs.diagnostics.publish(d) {
                     log::warn!("diagnostics publish: {e}");
                 }

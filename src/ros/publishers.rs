@@ -14,7 +14,7 @@ use ros2_client::{
 };
 
 use crate::ros::args::{RosArgs, resolve};
-use crate::ros::cloud_sender::CloudSender;
+use crate::ros::cloud_sender::{CloudCounts, CloudSender};
 use crate::ros::discovery::topic_name;
 use crate::ros::msgs::{
     self, DiagnosticArray, DiagnosticStatus, FillLevel, FillLevels, FluidStats, Header, KeyValue,
@@ -298,8 +298,73 @@ pub fn wrench_msgs(
         .collect()
 }
 
-/// The `/diagnostics` message of a snapshot.
-pub fn diagnostics(s: &Snapshot, stamp: Time, node: &str) -> DiagnosticArray {
+/// The cloud's part of `/diagnostics`: the sender's counts now and at the last report, and the
+/// last frame's size.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CloudReport {
+    /// [`CloudSender::counts`] now.
+    pub now: CloudCounts,
+    /// The same at the last report.
+    pub before: CloudCounts,
+    /// Points of the last frame.
+    pub points: usize,
+    /// Messages (tiles) of the last frame.
+    pub messages: usize,
+}
+
+impl CloudReport {
+    /// The cloud's status: WARN while frames are skipped or writes fail (since the last report),
+    /// with what to do about it; OK with the frame's size otherwise.
+    fn status(&self, node: &str) -> DiagnosticStatus {
+        let skipped = self.now.skipped - self.before.skipped;
+        let failed = self.now.failed - self.before.failed;
+        let mut why = Vec::new();
+        if skipped > 0 {
+            why.push(format!(
+                "{skipped} frame(s) skipped: a frame takes longer to send than the publish period \
+                 (lower cloud_max_points or publish_rate)"
+            ));
+        }
+        if failed > 0 {
+            why.push(format!(
+                "{failed} message(s) not sent: a reliable subscriber is not acknowledging"
+            ));
+        }
+        let (level, message) = if why.is_empty() {
+            (
+                DiagnosticStatus::OK,
+                format!(
+                    "{} points a frame in {} message(s)",
+                    self.points, self.messages
+                ),
+            )
+        } else {
+            (DiagnosticStatus::WARN, why.join("; "))
+        };
+        let kv = |k: &str, v: u64| KeyValue {
+            key: k.to_string(),
+            value: v.to_string(),
+        };
+        DiagnosticStatus {
+            level,
+            name: format!("{}: cloud", node.trim_start_matches('/')),
+            message,
+            hardware_id: String::new(),
+            values: vec![
+                kv("points_per_frame", self.points as u64),
+                kv("messages_per_frame", self.messages as u64),
+                kv("frames", self.now.frames),
+                kv("frames_skipped", self.now.skipped),
+                kv("messages_sent", self.now.sent),
+                kv("messages_failed", self.now.failed),
+            ],
+        }
+    }
+}
+
+/// The `/diagnostics` message of a snapshot and the cloud's report: the solver's status, then
+/// the cloud's.
+pub fn diagnostics(s: &Snapshot, cloud: &CloudReport, stamp: Time, node: &str) -> DiagnosticArray {
     let (level, message) = if let Some(f) = &s.failure {
         (DiagnosticStatus::ERROR, f.clone())
     } else if s.paused {
@@ -330,38 +395,97 @@ pub fn diagnostics(s: &Snapshot, stamp: Time, node: &str) -> DiagnosticArray {
             stamp,
             frame_id: String::new(),
         },
-        status: vec![DiagnosticStatus {
-            level,
-            name: format!("{}: solver", node.trim_start_matches('/')),
-            message,
-            hardware_id: s.backend.to_string(),
-            values: vec![
-                kv("sim_time_s", format!("{:.6}", s.frame.t)),
-                kv("steps", s.frame.steps.to_string()),
-                kv("particles", s.frame.n.to_string()),
-                kv("capacity", s.capacity.to_string()),
-                kv("step_time_ms", format!("{:.3}", s.last.wall_ms)),
-                kv("dt_s", format!("{:.3e}", s.last.dt)),
-                kv("realtime_factor", format!("{:.4}", s.realtime_factor)),
-                kv("time_scale", format!("{}", s.time_scale)),
-                kv(
-                    "density_error_pct",
-                    format!("{:.4}", s.last.density_error_pct),
-                ),
-                kv(
-                    "measured_density_error_pct",
-                    format!("{:.4}", s.last.measured_density_error_pct),
-                ),
-                kv(
-                    "measured_density_error_max_pct",
-                    format!("{:.4}", s.last.measured_density_error_max_pct),
-                ),
-                kv("cap_hits", s.cap_hits.to_string()),
-                kv("escapes", s.escapes.to_string()),
-                kv("wall_contacts", s.wall_contacts.to_string()),
-                kv("solver", s.solver.clone()),
-                kv("linear_solver", s.linear_solver.clone()),
-            ],
-        }],
+        status: vec![
+            DiagnosticStatus {
+                level,
+                name: format!("{}: solver", node.trim_start_matches('/')),
+                message,
+                hardware_id: s.backend.to_string(),
+                values: vec![
+                    kv("sim_time_s", format!("{:.6}", s.frame.t)),
+                    kv("steps", s.frame.steps.to_string()),
+                    kv("particles", s.frame.n.to_string()),
+                    kv("capacity", s.capacity.to_string()),
+                    kv("step_time_ms", format!("{:.3}", s.last.wall_ms)),
+                    kv("dt_s", format!("{:.3e}", s.last.dt)),
+                    kv("realtime_factor", format!("{:.4}", s.realtime_factor)),
+                    kv("time_scale", format!("{}", s.time_scale)),
+                    kv(
+                        "density_error_pct",
+                        format!("{:.4}", s.last.density_error_pct),
+                    ),
+                    kv(
+                        "measured_density_error_pct",
+                        format!("{:.4}", s.last.measured_density_error_pct),
+                    ),
+                    kv(
+                        "measured_density_error_max_pct",
+                        format!("{:.4}", s.last.measured_density_error_max_pct),
+                    ),
+                    kv("cap_hits", s.cap_hits.to_string()),
+                    kv("escapes", s.escapes.to_string()),
+                    kv("wall_contacts", s.wall_contacts.to_string()),
+                    kv("solver", s.solver.clone()),
+                    kv("linear_solver", s.linear_solver.clone()),
+                ],
+            },
+            cloud.status(node),
+        ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cloud's status warns while frames are skipped or writes fail since the last report,
+    /// and is OK again in the next report without new ones; the totals stay in its values.
+    #[test]
+    fn the_cloud_status_warns_while_frames_are_skipped_or_writes_fail() {
+        let counts = |frames, skipped, sent, failed| CloudCounts {
+            frames,
+            skipped,
+            sent,
+            failed,
+        };
+        let mut r = CloudReport {
+            now: counts(30, 0, 210, 0),
+            before: counts(0, 0, 0, 0),
+            points: 25_000,
+            messages: 7,
+        };
+        let ok = r.status("/sph_fluid");
+        assert_eq!(ok.level, DiagnosticStatus::OK);
+        assert_eq!(ok.name, "sph_fluid: cloud");
+        assert_eq!(ok.message, "25000 points a frame in 7 message(s)");
+        r.before = r.now;
+        r.now = counts(60, 2, 390, 15);
+        let warn = r.status("/sph_fluid");
+        assert_eq!(warn.level, DiagnosticStatus::WARN);
+        assert!(
+            warn.message.contains("2 frame(s) skipped"),
+            "{}",
+            warn.message
+        );
+        assert!(
+            warn.message.contains("15 message(s) not sent"),
+            "{}",
+            warn.message
+        );
+        let value = |k: &str| {
+            warn.values
+                .iter()
+                .find(|kv| kv.key == k)
+                .map(|kv| kv.value.clone())
+        };
+        assert_eq!(value("frames_skipped").as_deref(), Some("2"));
+        assert_eq!(value("messages_failed").as_deref(), Some("15"));
+        assert_eq!(value("messages_per_frame").as_deref(), Some("7"));
+        r.before = r.now;
+        assert_eq!(
+            r.status("/sph_fluid").level,
+            DiagnosticStatus::OK,
+            "recovered"
+        );
     }
 }

@@ -14,10 +14,11 @@ import subprocess
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import SetBool
 
 from sph_fluid_msgs.msg import FluidStats
-from common import NODE, call, check, finish, spin_until, start, wait_service
+from common import NODE, call, check, finish, spin_for, spin_until, start, wait_service
 
 points = int(os.environ.get("LARGE_POINTS", "100000"))
 rate = float(os.environ.get("LARGE_RATE", "10"))
@@ -29,6 +30,9 @@ here = os.path.dirname(os.path.abspath(__file__))
 node = start("large_cloud_check")
 stats = []
 node.create_subscription(FluidStats, "/fluid/stats", stats.append, 10)
+diags = []
+# deep enough to hold every report of a count() run, which does not spin this node
+node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 100)
 check(spin_until(node, lambda: stats, timeout=120), "stats arrive")
 s = stats[-1]
 check(s.particle_count == points and s.published_points == points,
@@ -89,8 +93,23 @@ check(result["node"]["rate_hz"] >= 0.5 * rate,
 # the forced drop: the subscriber stopped for 2 s from 4 s in; a complete frame within 1 s after
 # a second subscriber beside it is never stopped
 other, other_path = counter("/fluid/particles", 14.0)
+spin_for(node, 0.5)
+diags.clear()
 drop, resumed = count("/fluid/particles", 14.0, drop_at=4.0)
 other.wait(timeout=60)
+spin_for(node, 1.0)
+
+
+def cloud_status(d):
+    return next((st for st in d.status if st.name.endswith(": cloud")), None)
+
+
+troubles = [st for st in map(cloud_status, diags) if st is not None and st.level in (b"\x01", 1)]
+failed = max((int(kv.value) for st in troubles for kv in st.values if kv.key == "messages_failed"), default=0)
+result["drop"] = {"diagnostics": len(diags), "cloud_warnings": len(troubles), "messages_failed": failed}
+check(troubles and failed > 0,
+      f"the drop shows on /diagnostics: {len(troubles)} cloud warnings in {len(diags)} reports, "
+      f"{failed} messages not sent ({troubles[0].message if troubles else '-'})")
 with open(other_path) as f:
     result["beside_drop"] = judge("the subscriber beside the stopped one", json.load(f))
 after = [f for f in drop["frames"] if f[2] == points and f[3] > resumed]
@@ -98,8 +117,8 @@ first = after[0][4] - resumed if after else None
 any_after = [f[3] for f in drop["frames"] if f[3] > resumed]
 first_message = min(any_after) - resumed if any_after else None
 late = [f for f in after if f[3] > resumed + 3.0]
-result["drop"] = {"first_message_after_s": first_message, "first_complete_after_s": first,
-                  "complete_after": len(after), "complete_from_3s_after": len(late)}
+result["drop"].update({"first_message_after_s": first_message, "first_complete_after_s": first,
+                       "complete_after": len(after), "complete_from_3s_after": len(late)})
 print(f"forced drop: first message {first_message} s and first complete frame {first} s after the "
       f"resume, {len(after)} complete after, {len(late)} from 3 s after", flush=True)
 # the bar is a complete frame within 1 s; a frame that goes out over 0.8 periods takes longer

@@ -104,5 +104,11 @@ check({"sim_time_s", "steps", "particles", "realtime_factor", "cap_hits", "escap
        "measured_density_error_pct",
        "measured_density_error_max_pct"} <= set(keys), f"diagnostic values ({sorted(keys)})")
 check(st is not None and st.level in (b"\x00", b"\x01", 0, 1), f"level OK or WARN ({st and st.level!r}: {st and st.message})")
+cl = diags[-1][1].status[1] if diags and len(diags[-1][1].status) > 1 else None
+cvals = {kv.key: kv.value for kv in cl.values} if cl else {}
+check(cl is not None and cl.name == f"{NODE.strip('/')}: cloud" and int(cvals.get("frames", "0")) > 0
+      and {"points_per_frame", "messages_per_frame", "frames_skipped", "messages_sent",
+           "messages_failed"} <= set(cvals),
+      f"the cloud's diagnostic status ({cl and cl.name!r}: {cl and cl.message}, {sorted(cvals)})")
 node.destroy_node()
 finish()
