@@ -452,7 +452,7 @@ macro_rules! param_table {
 pub(crate) use param_table;
 
 const SOLVERS: &[&str] = Method::NAMES;
-const LINEAR_SOLVERS: &[&str] = &["auto", "jacobi", "chebyshev", "twolevel"];
+const LINEAR_SOLVERS: &[&str] = &["jacobi", "auto", "chebyshev", "twolevel"];
 
 param_table! {
     /// Every fluid property and solver setting. See the module docs; one row per parameter.
@@ -484,8 +484,8 @@ param_table! {
         "DFSPH density solve tolerance: average (rho* - rho0)/rho0, in percent";
     dfsph_max_divergence_error: f64 = 0.01, unit "%", range ParamRange::Float { min: 0.001, max: 10.0 }, runtime true,
         "DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent";
-    dfsph_linear_solver: String = "auto", unit "", range ParamRange::Choices(LINEAR_SOLVERS), runtime true,
-        "DFSPH linear solver of both solves: auto (default: twolevel if the liquid starts at least 22 particle spacings deep, by its hydrostatic pressure, until its pressure head has stayed under 13 for 16 steps, then jacobi; jacobi otherwise; docs/solver), jacobi (relaxed Jacobi: the cheaper step in shallow flows, but a deep column's pressure level lags), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver)";
+    dfsph_linear_solver: String = "jacobi", unit "", range ParamRange::Choices(LINEAR_SOLVERS), runtime true,
+        "DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default: the cheaper step in shallow flows, but a deep column's pressure level lags), auto (twolevel if the liquid starts at least 22 particle spacings deep, by its hydrostatic pressure, until its pressure head has stayed under 13 for 16 steps, then jacobi; jacobi otherwise; not the default: the two-level solve blew up the dam break at a/dp = 80 on a GPU; docs/solver), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver)";
     dfsph_chebyshev_rho: f64 = 0.9, unit "1", range ParamRange::Float { min: 0.0, max: 0.95 }, runtime true,
         "Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi; above 0.95 the resting tank at H/dp = 24 diverged)";
     dfsph_min_iterations: i64 = 2, unit "1", range ParamRange::Int { min: 1, max: 100 }, runtime true,

@@ -187,9 +187,9 @@ enum Cmd {
         /// supply); lower it to tighten the check.
         #[arg(long, default_value_t = stress::ENERGY_SLACK)]
         energy_slack: f64,
-        /// DFSPH's linear solver in every case (`dfsph_linear_solver`, the node's default `auto`
-        /// unless named; scenes that switch to DFSPH use it too).
-        #[arg(long, default_value = "auto")]
+        /// DFSPH's linear solver in every case (`dfsph_linear_solver`; scenes that switch to DFSPH
+        /// use it too).
+        #[arg(long, default_value = "jacobi")]
         linear_solver: String,
         /// Print a JSON summary.
         #[arg(long)]
@@ -716,7 +716,7 @@ fn stress(
     if limits != stress::Limits::default() {
         extra += &format!(" --energy-slack {}", limits.energy_slack);
     }
-    if linear_solver != "auto" {
+    if linear_solver != "jacobi" {
         extra += &format!(" --linear-solver {linear_solver}");
     }
     let mut results = Vec::new();

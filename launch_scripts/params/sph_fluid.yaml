@@ -31,8 +31,8 @@
     dfsph_max_density_error: 0.05
     # DFSPH divergence solve tolerance: average dt (Drho/Dt)/rho0, in percent [%]; [0.001, 10]; runtime
     dfsph_max_divergence_error: 0.01
-    # DFSPH linear solver of both solves: auto (default: twolevel if the liquid starts at least 22 particle spacings deep, by its hydrostatic pressure, until its pressure head has stayed under 13 for 16 steps, then jacobi; jacobi otherwise; docs/solver), jacobi (relaxed Jacobi: the cheaper step in shallow flows, but a deep column's pressure level lags), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver); one of auto, jacobi, chebyshev, twolevel; runtime
-    dfsph_linear_solver: "auto"
+    # DFSPH linear solver of both solves: jacobi (relaxed Jacobi, default: the cheaper step in shallow flows, but a deep column's pressure level lags), auto (twolevel if the liquid starts at least 22 particle spacings deep, by its hydrostatic pressure, until its pressure head has stayed under 13 for 16 steps, then jacobi; jacobi otherwise; not the default: the two-level solve blew up the dam break at a/dp = 80 on a GPU; docs/solver), chebyshev (Chebyshev-accelerated Jacobi: fewer iterations, but at H/dp = 24 a worse pressure) or twolevel (a coarse-grid correction before the Jacobi iterations: holds deep columns in about 2 iterations; docs/solver); one of jacobi, auto, chebyshev, twolevel; runtime
+    dfsph_linear_solver: "jacobi"
     # Spectral-radius estimate rho of the relaxed Jacobi iteration, which sets the Chebyshev weights (0 = plain Jacobi; above 0.95 the resting tank at H/dp = 24 diverged); [0, 0.95]; runtime
     dfsph_chebyshev_rho: 0.9
     # DFSPH minimum Jacobi iterations per solve; [1, 100]; runtime
