@@ -795,7 +795,9 @@ impl Simulation {
         self.depth
     }
 
-    /// Records the depth that `kappa_max` gives and lets `auto` follow it.
+    /// Records the depth that `kappa_max` gives; a two-level `auto` run then hands back to
+    /// Jacobi once the depth has stayed below [`AUTO_SHALLOW`] for [`AUTO_DWELL`] steps (logged
+    /// while `auto` is chosen).
     fn follow_depth(&mut self, kappa_max: f32) {
         let g = self.params.gravity_vec().length() as f64;
         self.depth = if g > 0.0 {
@@ -803,13 +805,6 @@ impl Simulation {
         } else {
             0.0
         };
-        self.choose_by_depth();
-    }
-
-    /// `auto`'s state after a step at the last depth: a two-level run hands back to Jacobi once
-    /// the depth has stayed below [`AUTO_SHALLOW`] for [`AUTO_DWELL`] steps (logged while `auto`
-    /// is chosen).
-    fn choose_by_depth(&mut self) {
         if !self.auto_twolevel {
             return;
         }
