@@ -298,6 +298,14 @@ pub fn wrench_msgs(
         .collect()
 }
 
+/// One value of a diagnostic status.
+fn kv(key: &str, value: impl ToString) -> KeyValue {
+    KeyValue {
+        key: key.to_string(),
+        value: value.to_string(),
+    }
+}
+
 /// The cloud's part of `/diagnostics`: the sender's counts now and at the last report, and the
 /// last frame's size.
 #[derive(Debug, Clone, Copy, Default)]
@@ -341,18 +349,14 @@ impl CloudReport {
         } else {
             (DiagnosticStatus::WARN, why.join("; "))
         };
-        let kv = |k: &str, v: u64| KeyValue {
-            key: k.to_string(),
-            value: v.to_string(),
-        };
         DiagnosticStatus {
             level,
             name: format!("{}: cloud", node.trim_start_matches('/')),
             message,
             hardware_id: String::new(),
             values: vec![
-                kv("points_per_frame", self.points as u64),
-                kv("messages_per_frame", self.messages as u64),
+                kv("points_per_frame", self.points),
+                kv("messages_per_frame", self.messages),
                 kv("frames", self.now.frames),
                 kv("frames_skipped", self.now.skipped),
                 kv("messages_sent", self.now.sent),
@@ -386,10 +390,6 @@ pub fn diagnostics(s: &Snapshot, cloud: &CloudReport, stamp: Time, node: &str) -
             format!("running at {:.3}x real time", s.realtime_factor),
         )
     };
-    let kv = |k: &str, v: String| KeyValue {
-        key: k.to_string(),
-        value: v,
-    };
     DiagnosticArray {
         header: Header {
             stamp,
@@ -403,13 +403,13 @@ pub fn diagnostics(s: &Snapshot, cloud: &CloudReport, stamp: Time, node: &str) -
                 hardware_id: s.backend.to_string(),
                 values: vec![
                     kv("sim_time_s", format!("{:.6}", s.frame.t)),
-                    kv("steps", s.frame.steps.to_string()),
-                    kv("particles", s.frame.n.to_string()),
-                    kv("capacity", s.capacity.to_string()),
+                    kv("steps", s.frame.steps),
+                    kv("particles", s.frame.n),
+                    kv("capacity", s.capacity),
                     kv("step_time_ms", format!("{:.3}", s.last.wall_ms)),
                     kv("dt_s", format!("{:.3e}", s.last.dt)),
                     kv("realtime_factor", format!("{:.4}", s.realtime_factor)),
-                    kv("time_scale", format!("{}", s.time_scale)),
+                    kv("time_scale", s.time_scale),
                     kv(
                         "density_error_pct",
                         format!("{:.4}", s.last.density_error_pct),
@@ -422,11 +422,11 @@ pub fn diagnostics(s: &Snapshot, cloud: &CloudReport, stamp: Time, node: &str) -
                         "measured_density_error_max_pct",
                         format!("{:.4}", s.last.measured_density_error_max_pct),
                     ),
-                    kv("cap_hits", s.cap_hits.to_string()),
-                    kv("escapes", s.escapes.to_string()),
-                    kv("wall_contacts", s.wall_contacts.to_string()),
-                    kv("solver", s.solver.clone()),
-                    kv("linear_solver", s.linear_solver.clone()),
+                    kv("cap_hits", s.cap_hits),
+                    kv("escapes", s.escapes),
+                    kv("wall_contacts", s.wall_contacts),
+                    kv("solver", &s.solver),
+                    kv("linear_solver", &s.linear_solver),
                 ],
             },
             cloud.status(node),
