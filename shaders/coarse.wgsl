@@ -16,7 +16,9 @@
 //     bicg_omega, bicg_x, bicg_check (in one compute pass), then bicg_finish: BiCGSTAB on the
 //     active nodes, the best iterate (0 if its relative residual is above g.c_accept) into
 //     cvec[BEST];
-//   prolong_kappa | prolong_kappa_v: kappa += rho P x, projected at 0; s.z = the change / rho.
+//   prolong_kappa | prolong_kappa_v: kappa += rho P x, projected at 0; s.z = the change / rho;
+//   then, after the wall_pressure and pressure_accel that apply it (Pass::CoarseStep):
+//   step_density | step_divergence, step_length, step_kappa | step_kappa_v: the step length.
 // Reads: u, g, pos, cell_start, bpos, bstart, vel, s, nbr, warm. Writes: cres, cnode, cwall,
 // cmat, cvec, args[9..12], warm, s.z.
 
@@ -453,7 +455,8 @@ const S_BEST: u32 = 5u;      // the best relative residual so far (gpu::layout::
 const S_IMPROVED: u32 = 6u;  // 1: the last check found a new best, X is to be kept
 const S_DONE: u32 = 7u;      // 1: no further iteration
 const S_ITERS: u32 = 8u;     // iterations checked (gpu::layout::COARSE_S_ITERS)
-const N_SCALARS: u32 = 9u;   // gpu::layout::COARSE_SCALARS
+const S_LAMBDA: u32 = 9u;    // the correction's step length (gpu::layout::COARSE_S_LAMBDA)
+const N_SCALARS: u32 = 10u;  // gpu::layout::COARSE_SCALARS
 
 fn at(v: u32, q: u32) -> u32 {
     return v * n_nodes() + q;
@@ -774,6 +777,136 @@ fn bicg_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (cvec[scalar(S_BEST)] > g.c_accept) {
         cvec[at(BEST, q)] = 0.0;
     }
+}
+
+// ---- step: the correction's step length (cpu::Coarse::step_length) ----
+// After `prolong` and the `wall_pressure` and `pressure_accel` that apply it: step_density |
+// step_divergence take the solve's residual r' on the field's particles (cres.y) against r
+// (cres.x) and write their workgroup's sums of d r and d (r' - r), d = s.z the applied change,
+// and its largest |a| (amag, `pressure_accel`'s) to the step partials (one workgroup per 256
+// particles, after the node partials); step_length
+// sums them in a fixed order into S_LAMBDA (cpu::coarse::step_lambda's rule on the energy);
+// step_kappa | step_kappa_v scale the change back by it: s.z = (lambda - 1) s.z for the
+// `wall_pressure` and `pressure_accel` after them (0 where lambda = 1).
+
+const TRUST_H: f32 = 0.2;     // physics::COARSE_TRUST_H
+
+// Step partial k (0, 1: the sums; 2: the largest |a|) of particle workgroup w.
+fn step_partial(k: u32, w: u32) -> u32 {
+    return 11u * n_nodes() + N_SCALARS + 2u * node_groups() + k * ((g.capacity + WG - 1u) / WG) + w;
+}
+
+// The workgroup's largest a (a fixed tree), in thread 0 (every thread calls it).
+fn max_of(lid: u32, a: f32) -> f32 {
+    lanes[lid] = a;
+    for (var w = NW / 2u; w > 0u; w = w / 2u) {
+        workgroupBarrier();
+        if (lid < w) {
+            lanes[lid] = max(lanes[lid], lanes[lid + w]);
+        }
+    }
+    return lanes[0];
+}
+
+fn step_sums(lid: u32, wid: vec3<u32>, nwg: vec3<u32>, i: u32, now: f32) {
+    var dr = 0.0;
+    var dd = 0.0;
+    var am = 0.0;
+    if (i < u.n) {
+        am = amag[i];
+        if (cres[i].y > 0.5) {
+            let d = s[i].z;
+            dr = d * cres[i].x;
+            dd = d * (now - cres[i].x);
+        }
+    }
+    let t = sum_pair(lid, dr, dd);
+    let a = max_of(lid, am);
+    if (lid == 0u) {
+        let w = wid.x + wid.y * nwg.x;
+        cvec[step_partial(0u, w)] = t.x;
+        cvec[step_partial(1u, w)] = t.y;
+        cvec[step_partial(2u, w)] = a;
+    }
+}
+
+@compute @workgroup_size(256)
+fn step_density(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+                @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    var now = 0.0;
+    if (i < u.n) {
+        now = (s[i].x + u.dt * divergence_of(i).x - u.rho0) / u.rho0;
+    }
+    step_sums(lid, wid, nwg, i, now);
+}
+
+@compute @workgroup_size(256)
+fn step_divergence(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+                   @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    var now = 0.0;
+    if (i < u.n) {
+        now = divergence_of(i).x * u.dt / u.rho0;
+    }
+    step_sums(lid, wid, nwg, i, now);
+}
+
+// slope = d r, curvature = d A d = -d (r' - r): on the energy, lambda = 1 unless curvature >
+// 2 slope, then slope / curvature in [0, 1] (0 for a curvature <= 0); at most the fraction that
+// moves no particle more than TRUST_H h (cpu::coarse::trust).
+@compute @workgroup_size(256)
+fn step_length(@builtin(local_invocation_index) lid: u32) {
+    var a = 0.0;
+    var b = 0.0;
+    var am = 0.0;
+    let groups = (u.n + WG - 1u) / WG;
+    for (var w = lid; w < groups; w += NW) {
+        a += cvec[step_partial(0u, w)];
+        b += cvec[step_partial(1u, w)];
+        am = max(am, cvec[step_partial(2u, w)]);
+    }
+    let t = sum_pair(lid, a, b);
+    let a_max = max_of(lid, am);
+    if (lid == 0u) {
+        let slope = t.x;
+        let curvature = -t.y;
+        var lambda = 1.0;
+        if (curvature > 2.0 * slope) {
+            lambda = select(0.0, clamp(slope / curvature, 0.0, 1.0), curvature > 0.0);
+        }
+        let reach = TRUST_H * u.h;
+        let moved = a_max * u.dt * u.dt;
+        if (moved > reach) {
+            lambda = min(lambda, reach / moved);
+        }
+        cvec[scalar(S_LAMBDA)] = lambda;
+    }
+}
+
+// The scaled kappa of particle i (writes s.z, the change still to apply over rho).
+fn step_back(i: u32, kappa: f32) -> f32 {
+    let back = cvec[scalar(S_LAMBDA)] - 1.0;
+    var si = s[i];
+    var out = kappa;
+    if (back == 0.0 || cres[i].y <= 0.5) {
+        si.z = 0.0;
+    } else {
+        si.z = back * si.z;
+        out = max(kappa + si.z * si.x, 0.0);
+    }
+    s[i] = si;
+    return out;
+}
+
+particle!(step_kappa) {
+    let w = warm[i];
+    warm[i] = vec2<f32>(step_back(i, w.x), w.y);
+}
+
+particle!(step_kappa_v) {
+    let w = warm[i];
+    warm[i] = vec2<f32>(w.x, step_back(i, w.y));
 }
 
 // ---- prolong: the correction on the particles of the field ----

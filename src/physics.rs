@@ -68,6 +68,13 @@ pub const COARSE_MIN_FILL: f32 = 1.0 / 16.0;
 /// H/dp = 48 a kept operator once ran BiCGSTAB to its cap and returned |x| ~ 1e13.
 pub const COARSE_ACCEPT: f64 = 1e-2;
 
+/// The farthest a coarse correction may move a particle in its step, in supports h: the
+/// correction is scaled back until its largest velocity change |Δv| dt is at most this
+/// (`cpu::coarse::step_lambda`). The GPU's f32 BiCGSTAB once returned a correction whose
+/// change was 1 000× the usual one at an energy the linear model called lower, and the dam
+/// break at a/dp = 64 burst in that step (31 m/s).
+pub const COARSE_TRUST_H: f32 = 0.2;
+
 /// The coarse operator is kept from step to step until the fastest particle may have moved this
 /// fraction of the node spacing since it was built (Σ dt · max |v|), or the coarse field's weight
 /// on the nodes, Σ_i φ_J(x_i) over its particles, has changed by more than

@@ -217,6 +217,10 @@ pub enum Pass {
     /// The coarse-grid correction of a solve (`coarse`): a Jacobi-like update of κ (or κᵛ) from
     /// a Galerkin coarse system, applied by the `wall_pressure` and `pressure_accel` after it.
     Coarse(Solve),
+    /// The coarse correction's step length (`coarse`): the solve's residual after the
+    /// correction against before it; a correction that made it larger is scaled back to the
+    /// best fraction in [0, 1], applied by the `wall_pressure` and `pressure_accel` after it.
+    CoarseStep(Solve),
     /// A DFSPH solve: runs `body` until a [`Pass::Converged`] in it stops the loop.
     Iterate {
         /// Which solve (its tolerance and iteration count).
@@ -302,7 +306,7 @@ impl Pass {
             Pass::WallPressure(_) => &[Stage::WallPressure],
             Pass::PressureAccel => &[Stage::PressureAccel],
             Pass::ChebyshevStart(_) | Pass::Chebyshev(_) => &[Stage::Chebyshev],
-            Pass::Coarse(_) => &[Stage::Coarse],
+            Pass::Coarse(_) | Pass::CoarseStep(_) => &[Stage::Coarse],
             Pass::Predict(Solve::Divergence) => &[Stage::Divergence],
             Pass::Predict(Solve::Density) | Pass::Tait => &[Stage::Pressure],
             Pass::Converged(_) | Pass::Excess => &[Stage::Reduce, Stage::Control],
@@ -406,6 +410,9 @@ impl Features {
                 };
                 r.extend([
                     Pass::Coarse(solve),
+                    Pass::WallPressure(total),
+                    Pass::PressureAccel,
+                    Pass::CoarseStep(solve),
                     Pass::WallPressure(total),
                     Pass::PressureAccel,
                 ]);

@@ -259,7 +259,8 @@ fn resource_bytes_match_the_wgsl_types() {
 }
 
 /// The coarse solve's `cvec` tail as coarse.wgsl declares it: `gpu::layout`'s twins of its
-/// scalar count, the scalars the tests read and the node steps' workgroup.
+/// scalar count, the scalars the tests read and the node steps' workgroup; and the step
+/// length's trust bound (`physics::COARSE_TRUST_H`).
 #[test]
 fn coarse_scalars_match_wgsl() {
     let src = wgsl::file("coarse.wgsl").expect("coarse.wgsl");
@@ -267,10 +268,16 @@ fn coarse_scalars_match_wgsl() {
         ("N_SCALARS", layout::COARSE_SCALARS),
         ("S_BEST", layout::COARSE_S_BEST),
         ("S_ITERS", layout::COARSE_S_ITERS),
+        ("S_LAMBDA", layout::COARSE_S_LAMBDA),
         ("NW", layout::COARSE_NODE_GROUP),
         ("NL", layout::COARSE_NODE_LANES),
     ] {
         let decl = format!("const {name}: u32 = {value}u;");
         assert!(src.contains(&decl), "coarse.wgsl does not declare `{decl}`");
     }
+    let decl = format!(
+        "const TRUST_H: f32 = {:?};",
+        sph_fluid::physics::COARSE_TRUST_H
+    );
+    assert!(src.contains(&decl), "coarse.wgsl does not declare `{decl}`");
 }

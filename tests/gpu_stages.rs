@@ -558,7 +558,7 @@ fn coarse_matches_cpu() {
         let nodes = physics::Lattice::of(&fx.statics.grid, fx.statics.grid.cell).nodes() as u64;
         let cvec: Vec<f32> = fx
             .gpu
-            .read("cvec", layout::coarse_vec_len(nodes) as usize)
+            .read("cvec", layout::coarse_vec_len(nodes, n as u64) as usize)
             .expect("GPU buffer I/O");
         let scalar = |k: u64| cvec[(11 * nodes + k) as usize];
         let (best, iters) = (
@@ -584,6 +584,120 @@ fn coarse_matches_cpu() {
             &pr,
             COARSE_REL_TOL,
         );
+    }
+}
+
+/// `coarse`'s step length (`Pass::CoarseStep`): a correction applied at 4× its size (walls
+/// included) raises the energy of the error; both backends scale it back by the same λ, 1/4,
+/// to the same κ and change still to apply (κ/ρ), from the same velocities; and to a tenth
+/// when its |a| is raised so that the trust bound (`physics::COARSE_TRUST_H`) allows that.
+#[test]
+fn coarse_step_matches_cpu() {
+    let Some(mut fx) = fixture(Method::Dfsph, |_| {}) else {
+        return;
+    };
+    fx.sorted();
+    let n = fx.n;
+    let rho = fx.cpu.density.clone();
+    let nbr = fx.cpu.nbr.clone();
+    let st = fx.copy();
+    let (p, ctx) = (&st.p, st.ctx());
+    let warm0: Vec<[f32; 2]> = (0..n).map(|i| [p.kappa[i], p.kappa_v[i]]).collect();
+    for solve in [Solve::Density, Solve::Divergence] {
+        let tag = format!("coarse_step_{solve:?}").to_lowercase();
+        fx.gpu.write("warm", &warm0).expect("GPU buffer I/O");
+        fx.gpu.write("vel", &p.vel[..n]).expect("GPU buffer I/O");
+        fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
+        let k = usize::from(solve == Solve::Divergence);
+        let mut kappa: Vec<f32> = warm0.iter().map(|w| w[k]).collect();
+        let mut pr = vec![0.0; n];
+        let fields = cpu::coarse::Fields {
+            vel: &p.vel,
+            density: &rho,
+            nbr: &nbr,
+        };
+        let mut coarse = cpu::coarse::Coarse::default();
+        coarse.correct(&ctx, solve, fields, &mut kappa, &mut pr);
+        fx.gpu
+            .run_pass(Pass::Coarse(solve), &fx.u, &SOLVE)
+            .expect("GPU coarse pass");
+        // the correction at 4× its size, applied to the velocities with the walls' change
+        let pr4: Vec<f32> = pr.iter().map(|x| 4.0 * x).collect();
+        let kappa4: Vec<f32> = (0..n).map(|i| warm0[i][k] + pr4[i] * rho[i]).collect();
+        let walls = |kap: &[f32]| {
+            let prt: Vec<f32> = (0..n).map(|i| kap[i] / rho[i]).collect();
+            let mut next = vec![0.0; fx.nb];
+            let gravity = solve == Solve::Density;
+            cpu::wall_pressure::wall_pressure(&ctx, &prt, &rho, gravity, &mut next);
+            next
+        };
+        let kappa0: Vec<f32> = warm0.iter().map(|w| w[k]).collect();
+        let bpr: Vec<f32> = walls(&kappa4)
+            .iter()
+            .zip(walls(&kappa0))
+            .map(|(a, b)| a - b)
+            .collect();
+        let mut vel = p.vel.clone();
+        let mut amag = vec![0.0; n];
+        cpu::pressure_accel::pressure_accel(&ctx, &pr4, &bpr, &mut vel, &mut amag);
+        let warm4: Vec<[f32; 2]> = (0..n)
+            .map(|i| {
+                let mut w = warm0[i];
+                w[k] = kappa4[i];
+                w
+            })
+            .collect();
+        // as applied, then with |a| raised so that the trust bound allows a tenth of it
+        let a_max = amag.iter().copied().fold(0.0, f32::max);
+        let reach = physics::COARSE_TRUST_H * fx.u.h;
+        let raise = reach / (0.1 * a_max * fx.u.dt * fx.u.dt);
+        assert!(
+            raise > 1.0,
+            "{tag}: the applied correction is within the trust bound"
+        );
+        for (scale, expect) in [(1.0f32, 0.25), (raise, 0.1)] {
+            let amag: Vec<f32> = amag.iter().map(|a| a * scale).collect();
+            fx.gpu.write("warm", &warm4).expect("GPU buffer I/O");
+            fx.gpu.write("vel", &vel[..n]).expect("GPU buffer I/O");
+            fx.write_s(|i| [rho[i], 0.0, pr4[i], 0.0]);
+            fx.gpu.write("amag", &amag[..n]).expect("GPU buffer I/O");
+            let (mut kappa, mut pr) = (kappa4.clone(), pr4.clone());
+            let fields = cpu::coarse::Fields {
+                vel: &vel,
+                density: &rho,
+                nbr: &nbr,
+            };
+            let lambda = coarse.step_length(&ctx, solve, fields, &amag, &mut kappa, &mut pr);
+            fx.gpu
+                .run_pass(Pass::CoarseStep(solve), &fx.u, &SOLVE)
+                .expect("GPU coarse step pass");
+            let nodes = physics::Lattice::of(&fx.statics.grid, fx.statics.grid.cell).nodes() as u64;
+            let cvec: Vec<f32> = fx
+                .gpu
+                .read("cvec", layout::coarse_vec_len(nodes, n as u64) as usize)
+                .expect("GPU buffer I/O");
+            let gpu_lambda = f64::from(cvec[(11 * nodes + layout::COARSE_S_LAMBDA) as usize]);
+            println!("{tag} (|a| × {scale:.3}): lambda CPU {lambda:.6}, GPU {gpu_lambda:.6}");
+            // M is the Galerkin operator of the fine stages, so the correction is the energy
+            // minimiser on the coarse field and 4× of it scales back to a quarter
+            assert!(
+                (lambda - expect).abs() < 0.01 * expect / 0.25,
+                "{tag}: λ = {expect} expected, not {lambda}"
+            );
+            assert!(
+                (gpu_lambda - lambda).abs() <= 1e-3 * lambda,
+                "{tag}: λ GPU {gpu_lambda} against CPU {lambda}"
+            );
+            let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
+            let got: Vec<f32> = w.iter().map(|w| w[k]).collect();
+            assert_close(&format!("{tag}_kappa"), &got, &kappa, COARSE_REL_TOL);
+            assert_close(
+                &format!("{tag}_pr"),
+                &col(&fx.read_s(), 2),
+                &pr,
+                COARSE_REL_TOL,
+            );
+        }
     }
 }
 
@@ -1075,6 +1189,7 @@ fn parity_case(pass: &Pass) -> &'static str {
         }
         Pass::ChebyshevStart(_) | Pass::Chebyshev(_) => "gpu_stages::chebyshev_matches_cpu",
         Pass::Coarse(_) => "gpu_stages::coarse_matches_cpu",
+        Pass::CoarseStep(_) => "gpu_stages::coarse_step_matches_cpu",
         Pass::Predict(Solve::Divergence) => "gpu_stages::divergence_matches_cpu",
         Pass::Predict(Solve::Density) | Pass::Tait => "gpu_stages::pressure_matches_cpu",
         // the density warm start is fused into the kick

@@ -9,6 +9,7 @@
 #   bash .ci/device/gpu.sh hydro           # the resting tank on the GPU at H/dp = 24 and 48, 2 s
 #   bash .ci/device/gpu.sh dam             # the dam break on the GPU at a/dp = 40
 #   DAM_RES="20 40 80" DAM_FIXED_NU=1 bash .ci/device/gpu.sh dam   # and at a fixed viscosity
+#   DAM_RES="56 64 72 80" DAM_LINEAR="twolevel jacobi" bash .ci/device/gpu.sh dam
 #   bash .ci/device/gpu.sh developed       # DFSPH and WCSPH at 100k and 1M, a dam break from 0.3 s
 #   HYDRO_SOLVERS=twolevel bash .ci/device/gpu.sh hydro      # the two-level solve on the GPU
 #   HYDRO_SOLVERS=twolevel HYDRO_RES=48 HYDRO_SETTLE=1 bash .ci/device/gpu.sh hydro  # settled first
@@ -105,14 +106,19 @@ for part in "$@"; do
     dam)
         # the dam break on the GPU (issue 13: the front error against resolution, the escapes);
         # DAM_RES the a/dp values (default 40); DAM_FIXED_NU=1 also runs each at the artificial
-        # viscosity of a/dp 20's default (alpha = 0.05 a/dp / 20), files ending in _fixednu
+        # viscosity of a/dp 20's default (alpha = 0.05 a/dp / 20), files ending in _fixednu;
+        # DAM_LINEAR the dfsph_linear_solver values (default: the default), files ending in _<it>
         for res in ${DAM_RES:-40}; do
-            for nu in "" ${DAM_FIXED_NU:+fixednu}; do
-                f="$W/dam_gpu_$res${nu:+_$nu}"
-                av=$(awk -v r="$res" 'BEGIN { print 0.05 * r / 20 }')
-                timeout "${DAM_T:-200}" $B validate dam-break --backend gpu --resolution "$res" \
-                    ${nu:+--set artificial_viscosity=$av} --json > "$f.json" 2> "$f.err"
-                stamp "dam $res ${nu:+alpha $av }rc=$?"; cat "$f.json" | tee -a "$L"; echo | tee -a "$L"
+            for linear in ${DAM_LINEAR:-default}; do
+                for nu in "" ${DAM_FIXED_NU:+fixednu}; do
+                    lin=${DAM_LINEAR:+$linear}
+                    f="$W/dam_gpu_$res${nu:+_$nu}${lin:+_$lin}"
+                    av=$(awk -v r="$res" 'BEGIN { print 0.05 * r / 20 }')
+                    timeout "${DAM_T:-200}" $B validate dam-break --backend gpu --resolution "$res" \
+                        ${nu:+--set artificial_viscosity=$av} ${lin:+--set dfsph_linear_solver=$lin} \
+                        --json > "$f.json" 2> "$f.err"
+                    stamp "dam $res ${lin:+$lin }${nu:+alpha $av }rc=$?"; cat "$f.json" | tee -a "$L"; echo | tee -a "$L"
+                done
             done
         done ;;
     developed)

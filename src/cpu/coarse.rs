@@ -34,7 +34,7 @@ use super::common::Ctx;
 use crate::physics::Lattice;
 use crate::physics::{
     COARSE_ACCEPT, COARSE_MAX_ITERS, COARSE_REACH, COARSE_REBUILD_DRIFT, COARSE_REBUILD_SET,
-    COARSE_STENCIL, COARSE_TOL, MIN_DIVERGENCE_NEIGHBORS,
+    COARSE_STENCIL, COARSE_TOL, COARSE_TRUST_H, MIN_DIVERGENCE_NEIGHBORS,
 };
 use crate::recipe::Solve;
 use glam::{IVec3, Vec3, Vec4};
@@ -191,6 +191,66 @@ impl Coarse {
                 *kap = new;
                 *p = (new - old) / rho;
             });
+    }
+
+    /// The step length of the correction just applied (`Pass::CoarseStep`), for a solve whose
+    /// residual r falls as κ rises, r′ = r − A d for the applied change d = Δκ/ρ (`pr`), with A
+    /// positive (semi-)definite like a Laplacian. In A's energy norm the error after a fraction
+    /// λ of it changes by −2λ d·r + λ² d·A d, so the correction is harmful once
+    /// d·A d > 2 d·r. It is kept whole (λ = 1) unless so; a harmful one is scaled back to the
+    /// minimiser λ = d·r / d·A d in [0, 1] (0 if d·A d ≤ 0). Both products come from the
+    /// residual r′ of the particles of the coarse field, now that `wall_pressure` and
+    /// `pressure_accel` have applied d, against r before it: d·A d = −d·(r′ − r). A multigrid
+    /// correction may well raise |r| (its Jacobi iterations then smooth what it leaves) while it
+    /// lowers the error, so the rule is on the energy, not on |r|. Writes the change still to
+    /// apply over ρ, (λ − 1) d, to `pr` (0 everywhere when λ = 1), and the scaled κ, which
+    /// lies between the old and the corrected one (so ≥ 0); returns λ.
+    /// `amag` holds |Δv|/dt of the correction per particle (`pressure_accel`'s |a|): the
+    /// correction is also scaled back so that no particle moves more than
+    /// [`COARSE_TRUST_H`] h for it.
+    pub fn step_length(
+        &self,
+        ctx: &Ctx<'_>,
+        solve: Solve,
+        f: Fields<'_>,
+        amag: &[f32],
+        kappa: &mut [f32],
+        pr: &mut [f32],
+    ) -> f64 {
+        let (n, u) = (ctx.n, ctx.u);
+        let a_max = amag[..n].par_iter().copied().reduce(|| 0.0, f32::max);
+        let (inside, res) = (&self.inside, &self.res);
+        let applied = &*pr;
+        // d·r and d·(r′ − r) over the field
+        let (dr, dd) = (0..n)
+            .into_par_iter()
+            .filter(|&i| inside[i])
+            .map(|i| {
+                let (drho, _) = ctx.velocity_divergence(f.vel, i);
+                let now = match solve {
+                    Solve::Density => f.density[i] + u.dt * drho - u.rho0,
+                    Solve::Divergence => drho,
+                };
+                let d = f64::from(applied[i]);
+                (d * f64::from(res[i]), d * f64::from(now - res[i]))
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let lambda = step_lambda(dr, -dd, trust(u.h, u.dt, a_max));
+        let back = (lambda - 1.0) as f32;
+        kappa[..n]
+            .par_iter_mut()
+            .zip(pr[..n].par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (kap, p))| {
+                if back == 0.0 || !inside[i] {
+                    *p = 0.0;
+                    return;
+                }
+                let d = back * *p;
+                *kap = (*kap + d * f.density[i]).max(0.0);
+                *p = d;
+            });
+        lambda
     }
 
     /// Σ_i φ_J(x_i) over the particles of the coarse field, per node of the built lattice: how
@@ -510,6 +570,30 @@ impl Coarse {
         }
         b
     }
+}
+
+/// The step length of a coarse correction d from d·r (`slope`), d·A d (`curvature`) and the
+/// fraction of it that [`COARSE_TRUST_H`] allows (`trust`, [`trust`]) ([`Coarse::step_length`]):
+/// on the energy, 1 unless it rises (curvature > 2 slope), then slope / curvature in [0, 1],
+/// or 0 if the curvature is not positive; at most `trust`. `shaders/coarse.wgsl`
+/// `step_length` is the same rule in f32.
+pub fn step_lambda(slope: f64, curvature: f64, trust: f64) -> f64 {
+    let energy = if curvature <= 2.0 * slope {
+        1.0
+    } else if curvature > 0.0 {
+        (slope / curvature).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    energy.min(trust)
+}
+
+/// The largest fraction of a correction whose largest |Δv| is `a_max` dt that moves no particle
+/// more than [`COARSE_TRUST_H`] h in a step of `dt`: 1 when it moves none that far.
+pub fn trust(h: f32, dt: f32, a_max: f32) -> f64 {
+    let reach = f64::from(COARSE_TRUST_H * h);
+    let moved = f64::from(a_max) * f64::from(dt) * f64::from(dt);
+    if moved > reach { reach / moved } else { 1.0 }
 }
 
 /// The index of lattice node `c` (x fastest, like the cell grid).

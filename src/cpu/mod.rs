@@ -275,6 +275,22 @@ impl CpuSolver {
                 };
                 self.coarse[solve as usize].correct(&ctx, solve, fields, kappa, &mut self.pr);
             }
+            Pass::CoarseStep(solve) => {
+                let kappa = match solve {
+                    Solve::Divergence => &mut self.p.kappa_v,
+                    Solve::Density => &mut self.p.kappa,
+                };
+                let fields = coarse::Fields {
+                    vel: &self.p.vel,
+                    density: &self.density,
+                    nbr: &self.nbr,
+                };
+                let c = &self.coarse[solve as usize];
+                let lambda = c.step_length(&ctx, solve, fields, &self.amag, kappa, &mut self.pr);
+                if lambda < 1.0 {
+                    log::debug!("coarse {solve:?} correction scaled back to {lambda:.3}");
+                }
+            }
             Pass::ResetWalls => self.wall.begin(),
             Pass::WallPressure(total) => self.wall_pressure(u, bnd, total),
             Pass::PressureAccel => pressure_accel::pressure_accel(

@@ -164,7 +164,7 @@ impl Buffers {
             ("cres", cap),
             ("cnode", 3 * nodes),
             ("cmat", 2 * COARSE_STENCIL as u64 * nodes),
-            ("cvec", super::layout::coarse_vec_len(nodes)),
+            ("cvec", super::layout::coarse_vec_len(nodes, cap)),
             ("cwall", 27 * walls),
         ];
         for (name, elems) in sizes {

@@ -230,12 +230,15 @@ pub struct Control {
 }
 
 /// The coarse solve's scalars at the start of `cvec`'s tail (`N_SCALARS` in coarse.wgsl),
-/// before two partial sums per node workgroup.
-pub const COARSE_SCALARS: u64 = 9;
+/// before two partial sums per node workgroup and three per particle workgroup (the step
+/// length's).
+pub const COARSE_SCALARS: u64 = 10;
 /// Of these, the best relative residual (`S_BEST`) and the iterations checked (`S_ITERS`).
 pub const COARSE_S_BEST: u64 = 5;
 /// See [`COARSE_S_BEST`].
 pub const COARSE_S_ITERS: u64 = 8;
+/// The step length of the last correction (`S_LAMBDA`, `cpu::coarse::step_lambda`).
+pub const COARSE_S_LAMBDA: u64 = 9;
 /// Threads per workgroup of the coarse solve's node steps (`NW` in coarse.wgsl).
 pub const COARSE_NODE_GROUP: u64 = 256;
 /// Threads per node of the coarse solve's node steps (`NL` in coarse.wgsl): the operator
@@ -247,10 +250,10 @@ pub fn coarse_node_groups(nodes: u64) -> u64 {
     (nodes * COARSE_NODE_LANES).div_ceil(COARSE_NODE_GROUP)
 }
 
-/// The length of `cvec` for `nodes` lattice nodes: the solve's 11 vectors, its scalars and the
-/// partial sums of its dot products.
-pub fn coarse_vec_len(nodes: u64) -> u64 {
-    11 * nodes + COARSE_SCALARS + 2 * coarse_node_groups(nodes)
+/// The length of `cvec` for `nodes` lattice nodes and `capacity` particles: the solve's 11
+/// vectors, its scalars, the partial sums of its dot products and of the step length's.
+pub fn coarse_vec_len(nodes: u64, capacity: u64) -> u64 {
+    11 * nodes + COARSE_SCALARS + 2 * coarse_node_groups(nodes) + 3 * capacity.div_ceil(256)
 }
 
 /// The size of [`Control`], what one step reads back (80 bytes).

@@ -266,6 +266,15 @@ impl GpuSolver {
                 self.dispatch_all(enc, &solve)?;
                 self.dispatch(enc, prolong, particles)?;
             }
+            Pass::CoarseStep(solve) => {
+                let (sums, scale) = match solve {
+                    Solve::Divergence => (Pipe::CoarseStepDivergence, Pipe::CoarseStepKappaV),
+                    Solve::Density => (Pipe::CoarseStepDensity, Pipe::CoarseStepKappa),
+                };
+                self.dispatch(enc, sums, particles)?;
+                self.dispatch(enc, Pipe::CoarseStepLength, Work::Groups(1))?;
+                self.dispatch(enc, scale, particles)?;
+            }
             Pass::ResetWalls => enc.clear_buffer(self.bufs.get("bapplied")?, 0, None),
             Pass::WallPressure(total) => {
                 let pipe = match total {
