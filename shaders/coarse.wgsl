@@ -18,7 +18,8 @@
 //     cvec[BEST];
 //   prolong_kappa | prolong_kappa_v: kappa += rho P x, projected at 0; s.z = the change / rho;
 //   then, after the wall_pressure and pressure_accel that apply it (Pass::CoarseStep):
-//   step_density | step_divergence, step_length, step_kappa | step_kappa_v: the step length.
+//   step_density | step_divergence, step_sums, step_length, step_kappa | step_kappa_v: the
+//   step length.
 // Reads: u, g, pos, cell_start, bpos, bstart, vel, s, nbr, warm. Writes: cres, cnode, cwall,
 // cmat, cvec, args[9..12], warm, s.z.
 
@@ -782,12 +783,12 @@ fn bicg_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
 // ---- step: the correction's step length (cpu::Coarse::step_length) ----
 // After `prolong` and the `wall_pressure` and `pressure_accel` that apply it: step_density |
 // step_divergence take the solve's residual r' on the field's particles (cres.y) against r
-// (cres.x) and write their workgroup's sums of d r and d (r' - r), d = s.z the applied change,
-// and its largest |a| (amag, `pressure_accel`'s) to the step partials (one workgroup per 256
-// particles, after the node partials); step_length
-// sums them in a fixed order into S_LAMBDA (cpu::coarse::step_lambda's rule on the energy);
-// step_kappa | step_kappa_v scale the change back by it: s.z = (lambda - 1) s.z for the
-// `wall_pressure` and `pressure_accel` after them (0 where lambda = 1).
+// (cres.x) and leave d r and d (r' - r), d = s.z the applied change, in cres; step_sums writes
+// each workgroup's sums of them and its largest |a| (amag, `pressure_accel`'s) to the step
+// partials (one workgroup per 256 particles, after the node partials); step_length sums those
+// in a fixed order into S_LAMBDA (cpu::coarse::step_lambda's rule); step_kappa | step_kappa_v
+// scale the change back by it: s.z = (lambda - 1) s.z for the `wall_pressure` and
+// `pressure_accel` after them (0 where lambda = 1; s.z is 0 outside the field).
 
 const TRUST_H: f32 = 0.2;     // physics::COARSE_TRUST_H
 
@@ -808,19 +809,37 @@ fn max_of(lid: u32, a: f32) -> f32 {
     return lanes[0];
 }
 
-fn step_sums(lid: u32, wid: vec3<u32>, nwg: vec3<u32>, i: u32, now: f32) {
-    var dr = 0.0;
-    var dd = 0.0;
+// The products of particle i's step, d r and d (r' - r) (0 outside the field), in place of
+// its (r, inside) in cres.
+fn step_products(i: u32, now: f32) {
+    var c = vec2<f32>(0.0);
+    if (cres[i].y > 0.5) {
+        let d = s[i].z;
+        c = vec2<f32>(d * cres[i].x, d * (now - cres[i].x));
+    }
+    cres[i] = c;
+}
+
+particle!(step_density) {
+    step_products(i, (s[i].x + u.dt * divergence_of(i).x - u.rho0) / u.rho0);
+}
+
+particle!(step_divergence) {
+    step_products(i, divergence_of(i).x * u.dt / u.rho0);
+}
+
+// The workgroup's sums of the products and its largest |a| (amag) into the step partials.
+@compute @workgroup_size(256)
+fn step_sums(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+             @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    var c = vec2<f32>(0.0);
     var am = 0.0;
     if (i < u.n) {
+        c = cres[i];
         am = amag[i];
-        if (cres[i].y > 0.5) {
-            let d = s[i].z;
-            dr = d * cres[i].x;
-            dd = d * (now - cres[i].x);
-        }
     }
-    let t = sum_pair(lid, dr, dd);
+    let t = sum_pair(lid, c.x, c.y);
     let a = max_of(lid, am);
     if (lid == 0u) {
         let w = wid.x + wid.y * nwg.x;
@@ -828,28 +847,6 @@ fn step_sums(lid: u32, wid: vec3<u32>, nwg: vec3<u32>, i: u32, now: f32) {
         cvec[step_partial(1u, w)] = t.y;
         cvec[step_partial(2u, w)] = a;
     }
-}
-
-@compute @workgroup_size(256)
-fn step_density(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
-                @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    var now = 0.0;
-    if (i < u.n) {
-        now = (s[i].x + u.dt * divergence_of(i).x - u.rho0) / u.rho0;
-    }
-    step_sums(lid, wid, nwg, i, now);
-}
-
-@compute @workgroup_size(256)
-fn step_divergence(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
-                   @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    var now = 0.0;
-    if (i < u.n) {
-        now = divergence_of(i).x * u.dt / u.rho0;
-    }
-    step_sums(lid, wid, nwg, i, now);
 }
 
 // slope = d r, curvature = d A d = -d (r' - r): on the energy, lambda = 1 unless curvature >
@@ -889,7 +886,7 @@ fn step_back(i: u32, kappa: f32) -> f32 {
     let back = cvec[scalar(S_LAMBDA)] - 1.0;
     var si = s[i];
     var out = kappa;
-    if (back == 0.0 || cres[i].y <= 0.5) {
+    if (back == 0.0 || si.z == 0.0) {
         si.z = 0.0;
     } else {
         si.z = back * si.z;

@@ -267,11 +267,12 @@ impl GpuSolver {
                 self.dispatch(enc, prolong, particles)?;
             }
             Pass::CoarseStep(solve) => {
-                let (sums, scale) = match solve {
+                let (products, scale) = match solve {
                     Solve::Divergence => (Pipe::CoarseStepDivergence, Pipe::CoarseStepKappaV),
                     Solve::Density => (Pipe::CoarseStepDensity, Pipe::CoarseStepKappa),
                 };
-                self.dispatch(enc, sums, particles)?;
+                self.dispatch(enc, products, particles)?;
+                self.dispatch(enc, Pipe::CoarseStepSums, particles)?;
                 self.dispatch(enc, Pipe::CoarseStepLength, Work::Groups(1))?;
                 self.dispatch(enc, scale, particles)?;
             }
