@@ -64,7 +64,7 @@ struct GpuParams {
     poly6: f32,          // seed poly6 315 / (64 pi h^9)
     spiky: f32,          // seed spiky 45 / (pi h^6)
     visc_lap: f32,       // seed viscosity Laplacian 45 / (pi h^6)
-    alpha_eps: f32,      // DFSPH alpha threshold, as cpu::dfsph_alpha computes it
+    alpha_floor: f32,      // DFSPH alpha's denominator floor (physics::alpha_floor)
     cohesion: f32,       // Akinci cohesion 32 / (pi h^9)
     cohesion_off: f32,   // h^6 / 64
     omega: f32,          // Jacobi relaxation (cpu::pressure::JACOBI_OMEGA)

@@ -1,5 +1,6 @@
 // dfsph_alpha.wgsl (stage `dfsph_alpha`): alpha_i = rho_i / ((A + 2B).(A + B) + sum_j |m gradW_ij|^2)
-// with A = sum_j m gradW_ij, B = sum_k Psi_k gradW_ik; 0 where the denominator is negligible.
+// with A = sum_j m gradW_ij, B = sum_k Psi_k gradW_ik; the denominator at least g.alpha_floor
+// (physics::ALPHA_FLOOR).
 // Fused with the divergence solve's warm start (own-index arithmetic, as cpu/mod.rs does next):
 // kappa_v *= DIVERGENCE_WARM_START, pr = kappa_v / rho.
 // Reads: u, g, pos, cell_start, bpos, bstart, s.x (rho). Writes: s.y (alpha), s.z (pr),
@@ -23,7 +24,7 @@ particle!(main) {
     }
     let den = dot(fluid_grad + wall_grad * 2.0, fluid_grad + wall_grad) + sum_sq;
     var si = s[i];
-    si.y = select(0.0, si.x / den, den > g.alpha_eps);
+    si.y = si.x / max(den, g.alpha_floor);
     // divergence warm start
     var w = warm[i];
     w.y = w.y * g.div_warm;

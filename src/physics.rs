@@ -108,8 +108,14 @@ pub fn chebyshev_omega(t: f32, it: u32) -> f32 {
     (1.0 + t) * (1.0 + tj) / (1.0 + tj * t)
 }
 
-/// Relative threshold on the DFSPH factor's denominator, against (m σ / h)² (σ = 8/(π h³)).
-pub const ALPHA_EPS: f32 = 1e-6;
+/// The floor of the DFSPH factor's denominator, against (m σ / h)² (σ = 8/(π h³)): about 1 % of
+/// a particle's in the bulk (23 in these units, the median over the stress seeds' scenes), so
+/// that α is at most about 100× the bulk's. A particle alone between two walls (no fluid
+/// neighbour, its walls' gradients cancelling) had a denominator of 1e-3, an α 23 000× the
+/// bulk's, and a κ that the walls' extrapolated pressure carried to the particles beside
+/// them, which reached 150 m/s–∞ (stress seed 1674). Its Jacobi update is then under-relaxed,
+/// not skipped.
+pub const ALPHA_FLOOR: f32 = 0.25;
 
 /// Particles with fewer fluid + wall neighbours than this are at the free surface: the
 /// divergence solve leaves them alone.
@@ -204,11 +210,12 @@ pub fn visc_eta2(h: f32) -> f32 {
     VISC_ETA2 * h * h
 }
 
-/// The DFSPH factor's absolute threshold for particle mass `m` and support `h`.
+/// The DFSPH factor's denominator floor ([`ALPHA_FLOOR`]) for particle mass `m` and support
+/// `h`: α = ρ / max(denominator, floor).
 #[inline]
-pub fn alpha_eps(m: f32, h: f32) -> f32 {
+pub fn alpha_floor(m: f32, h: f32) -> f32 {
     let scale = m * 8.0 / (std::f32::consts::PI * h * h * h * h);
-    ALPHA_EPS * scale * scale
+    ALPHA_FLOOR * scale * scale
 }
 
 /// The iteration-count time-step rule (after SPlisHSPlasH's `cflMethod 2`, with a cap term):

@@ -100,7 +100,7 @@ fn gpu_params_layout_matches_wgsl() {
             poly6,
             spiky,
             visc_lap,
-            alpha_eps,
+            alpha_floor,
             cohesion,
             cohesion_off,
             omega,

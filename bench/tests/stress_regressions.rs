@@ -118,17 +118,13 @@ fn seed_30980() {
 }
 
 /// Found on 2026-12-25 by seeds 1–2000 (the first failure of that range since 2026-12-18; it
-/// fails with every linear solve, and `git bisect` puts its start at 2671b9a, the second form of
-/// the wall contact). A particle in a 0.86-dp slot between the domain's y_min wall and a box
-/// obstacle's lower face, 0.43 dp from each (beyond the contact's 0.3-dp reach), is accelerated
-/// at about 5e5 m/s² within one step, four steps after a gravity flip: every
-/// dt tried (2.4e-3 s, then three halvings) leaves a speed above the 160 m/s blow-up bound
-/// except the last, 150 m/s, and it crosses the whole box in that step, so the escape guard
-/// never sees it inside. The acceleration does not scale with 1/dt, so it is a force term, not
-/// DFSPH's density correction; which one is open (cpu/integrate.rs contact, the boundary terms
-/// of pressure_accel and viscosity are the suspects).
+/// failed with every linear solve). A particle alone in a 0.86-dp slot between the domain's
+/// y_min wall and a box obstacle's lower face (no fluid neighbour, 20 wall neighbours whose
+/// gradients cancel) had a DFSPH denominator of 1e-3 (α 23 000× the bulk's). In the divergence
+/// solve its κ, extrapolated by the walls it shares with the other lone particles under the
+/// box, drove them and itself to 150 m/s and beyond at every dt tried. Fixed by the
+/// denominator's floor (`physics::ALPHA_FLOOR`).
 #[test]
-#[ignore = "open: a particle in a sub-dp slot between a wall and an obstacle is shot through the obstacle (see the comment)"]
 fn seed_1674() {
     check(1674);
 }

@@ -10,7 +10,7 @@ use crate::physics::Lattice;
 use crate::physics::{
     CHEBYSHEV_DELAY, COARSE_ACCEPT, COARSE_TOL, DENSITY_WARM_START, DIVERGENCE_WARM_START,
     EMIT_CLEARANCE, JACOBI_OMEGA, MIN_DIVERGENCE_NEIGHBORS, SURFACE_GRADIENT,
-    SURFACE_MIN_NEIGHBORS, alpha_eps, c_visc, visc_eta2,
+    SURFACE_MIN_NEIGHBORS, alpha_floor, c_visc, visc_eta2,
 };
 use crate::scene::{Obstacle, v3};
 use crate::uniforms::SimUniforms;
@@ -47,7 +47,7 @@ pub struct GpuParams {
     /// Seed viscosity-Laplacian constant.
     pub visc_lap: f32,
     /// DFSPH α threshold.
-    pub alpha_eps: f32,
+    pub alpha_floor: f32,
     /// Akinci cohesion constant 32/(π h⁹).
     pub cohesion: f32,
     /// Akinci cohesion offset h⁶/64.
@@ -152,7 +152,7 @@ impl GpuParams {
             poly6,
             spiky,
             visc_lap,
-            alpha_eps: alpha_eps(u.mass, h),
+            alpha_floor: alpha_floor(u.mass, h),
             cohesion: cohesion.c,
             cohesion_off: cohesion.offset,
             omega: JACOBI_OMEGA,
