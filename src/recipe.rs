@@ -218,8 +218,9 @@ pub enum Pass {
     /// a Galerkin coarse system, applied by the `wall_pressure` and `pressure_accel` after it.
     Coarse(Solve),
     /// The coarse correction's step length (`coarse`): the solve's residual after the
-    /// correction against before it; a correction that made it larger is scaled back to the
-    /// best fraction in [0, 1], applied by the `wall_pressure` and `pressure_accel` after it.
+    /// correction against before it; a correction that raises the error's energy, or moves a
+    /// particle more than `physics::COARSE_TRUST_H` h, is scaled back to a fraction in [0, 1],
+    /// applied by the `wall_pressure` and `pressure_accel` after it.
     CoarseStep(Solve),
     /// A DFSPH solve: runs `body` until a [`Pass::Converged`] in it stops the loop.
     Iterate {

@@ -29,6 +29,10 @@
 //!   [`COARSE_TOL`], adds ρ P δ to κ, projected at κ ≥ 0, and leaves the applied change over ρ in
 //!   `pr`, like a Jacobi iteration: the recipe's `wall_pressure` and `pressure_accel` apply it.
 //!   A solve that ends above [`COARSE_ACCEPT`] is retried once on a fresh M, then dropped.
+//! - **Its step length** ([`Coarse::step_length`], `Pass::CoarseStep`), once the correction is
+//!   applied: a correction that raises the energy of the error, or moves a particle more than
+//!   [`COARSE_TRUST_H`] h, is scaled back (the GPU's f32 BiCGSTAB can return one 1 000× too
+//!   large, docs/solver).
 
 use super::common::Ctx;
 use crate::physics::Lattice;
@@ -205,6 +209,7 @@ impl Coarse {
     /// lowers the error, so the rule is on the energy, not on |r|. Writes the change still to
     /// apply over ρ, (λ − 1) d, to `pr` (0 everywhere when λ = 1), and the scaled κ, which
     /// lies between the old and the corrected one (so ≥ 0); returns λ.
+    ///
     /// `amag` holds |Δv|/dt of the correction per particle (`pressure_accel`'s |a|): the
     /// correction is also scaled back so that no particle moves more than
     /// [`COARSE_TRUST_H`] h for it.
