@@ -538,32 +538,19 @@ fn coarse_matches_cpu() {
     let st = fx.copy();
     let (p, ctx) = (&st.p, st.ctx());
     let warm0: Vec<[f32; 2]> = (0..n).map(|i| [p.kappa[i], p.kappa_v[i]]).collect();
+    let fields = cpu::coarse::Fields {
+        vel: &p.vel,
+        density: &rho,
+        nbr: &nbr,
+    };
     for solve in [Solve::Density, Solve::Divergence] {
         let tag = format!("coarse_{solve:?}").to_lowercase();
-        fx.gpu.write("warm", &warm0).expect("GPU buffer I/O");
-        fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
         let k = usize::from(solve == Solve::Divergence);
-        let mut kappa: Vec<f32> = warm0.iter().map(|w| w[k]).collect();
-        let mut pr = vec![0.0; n];
-        let fields = cpu::coarse::Fields {
-            vel: &p.vel,
-            density: &rho,
-            nbr: &nbr,
-        };
-        cpu::coarse::Coarse::default().correct(&ctx, solve, fields, &mut kappa, &mut pr);
-        fx.gpu
-            .run_pass(Pass::Coarse(solve), &fx.u, &SOLVE)
-            .expect("GPU coarse pass");
+        let (_, kappa, pr) = correct_both(&mut fx, &ctx, fields, &warm0, solve);
         // the f32 BiCGSTAB converged before its cap, to the CPU's f64 tolerance or near it
-        let nodes = physics::Lattice::of(&fx.statics.grid, fx.statics.grid.cell).nodes() as u64;
-        let cvec: Vec<f32> = fx
-            .gpu
-            .read("cvec", layout::coarse_vec_len(nodes, n as u64) as usize)
-            .expect("GPU buffer I/O");
-        let scalar = |k: u64| cvec[(11 * nodes + k) as usize];
         let (best, iters) = (
-            scalar(layout::COARSE_S_BEST),
-            scalar(layout::COARSE_S_ITERS),
+            coarse_scalar(&fx, layout::COARSE_S_BEST),
+            coarse_scalar(&fx, layout::COARSE_S_ITERS),
         );
         println!("{tag}: BiCGSTAB {iters} iterations, relative residual {best:.2e}");
         assert!(
@@ -575,16 +562,57 @@ fn coarse_matches_cpu() {
             moved > n / 4,
             "{tag}: the CPU correction moved {moved} of {n} particles"
         );
-        let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
-        let got: Vec<f32> = w.iter().map(|w| w[k]).collect();
-        assert_close(&format!("{tag}_kappa"), &got, &kappa, COARSE_REL_TOL);
-        assert_close(
-            &format!("{tag}_pr"),
-            &col(&fx.read_s(), 2),
-            &pr,
-            COARSE_REL_TOL,
-        );
+        assert_kappa_and_pr(&fx, &tag, k, &kappa, &pr);
     }
+}
+
+/// One coarse correction of `solve` from the warm starts `warm0` (κ, κᵛ) and the fields `f`
+/// on both backends: the GPU's `Pass::Coarse`, and the CPU's, whose state, κ and applied
+/// change κ/ρ it returns.
+fn correct_both(
+    fx: &mut Fx,
+    ctx: &Ctx<'_>,
+    f: cpu::coarse::Fields<'_>,
+    warm0: &[[f32; 2]],
+    solve: Solve,
+) -> (cpu::coarse::Coarse, Vec<f32>, Vec<f32>) {
+    let n = fx.n;
+    fx.gpu.write("warm", warm0).expect("GPU buffer I/O");
+    fx.gpu.write("vel", &f.vel[..n]).expect("GPU buffer I/O");
+    fx.write_s(|i| [f.density[i], 0.0, 0.0, 0.0]);
+    let k = usize::from(solve == Solve::Divergence);
+    let mut kappa: Vec<f32> = warm0.iter().map(|w| w[k]).collect();
+    let mut pr = vec![0.0; n];
+    let mut coarse = cpu::coarse::Coarse::default();
+    coarse.correct(ctx, solve, f, &mut kappa, &mut pr);
+    fx.gpu
+        .run_pass(Pass::Coarse(solve), &fx.u, &SOLVE)
+        .expect("GPU coarse pass");
+    (coarse, kappa, pr)
+}
+
+/// Scalar `k` of the GPU's coarse solve (`cvec`'s tail, `gpu::layout::COARSE_S_*`).
+fn coarse_scalar(fx: &Fx, k: u64) -> f32 {
+    let nodes = physics::Lattice::of(&fx.statics.grid, fx.statics.grid.cell).nodes() as u64;
+    let cvec: Vec<f32> = fx
+        .gpu
+        .read("cvec", layout::coarse_vec_len(nodes, fx.n as u64) as usize)
+        .expect("GPU buffer I/O");
+    cvec[(11 * nodes + k) as usize]
+}
+
+/// The GPU's κ (column `k` of `warm`) and its change still to apply (s.z) against the CPU's
+/// `kappa` and `pr`.
+fn assert_kappa_and_pr(fx: &Fx, tag: &str, k: usize, kappa: &[f32], pr: &[f32]) {
+    let w: Vec<[f32; 2]> = fx.gpu.read("warm", fx.n).expect("GPU buffer I/O");
+    let got: Vec<f32> = w.iter().map(|w| w[k]).collect();
+    assert_close(&format!("{tag}_kappa"), &got, kappa, COARSE_REL_TOL);
+    assert_close(
+        &format!("{tag}_pr"),
+        &col(&fx.read_s(), 2),
+        pr,
+        COARSE_REL_TOL,
+    );
 }
 
 /// `coarse`'s step length (`Pass::CoarseStep`): a correction applied at 4× its size (walls
@@ -603,24 +631,15 @@ fn coarse_step_matches_cpu() {
     let st = fx.copy();
     let (p, ctx) = (&st.p, st.ctx());
     let warm0: Vec<[f32; 2]> = (0..n).map(|i| [p.kappa[i], p.kappa_v[i]]).collect();
+    let fields = cpu::coarse::Fields {
+        vel: &p.vel,
+        density: &rho,
+        nbr: &nbr,
+    };
     for solve in [Solve::Density, Solve::Divergence] {
         let tag = format!("coarse_step_{solve:?}").to_lowercase();
-        fx.gpu.write("warm", &warm0).expect("GPU buffer I/O");
-        fx.gpu.write("vel", &p.vel[..n]).expect("GPU buffer I/O");
-        fx.write_s(|i| [rho[i], 0.0, 0.0, 0.0]);
         let k = usize::from(solve == Solve::Divergence);
-        let mut kappa: Vec<f32> = warm0.iter().map(|w| w[k]).collect();
-        let mut pr = vec![0.0; n];
-        let fields = cpu::coarse::Fields {
-            vel: &p.vel,
-            density: &rho,
-            nbr: &nbr,
-        };
-        let mut coarse = cpu::coarse::Coarse::default();
-        coarse.correct(&ctx, solve, fields, &mut kappa, &mut pr);
-        fx.gpu
-            .run_pass(Pass::Coarse(solve), &fx.u, &SOLVE)
-            .expect("GPU coarse pass");
+        let (coarse, _, pr) = correct_both(&mut fx, &ctx, fields, &warm0, solve);
         // the correction at 4× its size, applied to the velocities with the walls' change
         let pr4: Vec<f32> = pr.iter().map(|x| 4.0 * x).collect();
         let kappa4: Vec<f32> = (0..n).map(|i| warm0[i][k] + pr4[i] * rho[i]).collect();
@@ -671,12 +690,7 @@ fn coarse_step_matches_cpu() {
             fx.gpu
                 .run_pass(Pass::CoarseStep(solve), &fx.u, &SOLVE)
                 .expect("GPU coarse step pass");
-            let nodes = physics::Lattice::of(&fx.statics.grid, fx.statics.grid.cell).nodes() as u64;
-            let cvec: Vec<f32> = fx
-                .gpu
-                .read("cvec", layout::coarse_vec_len(nodes, n as u64) as usize)
-                .expect("GPU buffer I/O");
-            let gpu_lambda = f64::from(cvec[(11 * nodes + layout::COARSE_S_LAMBDA) as usize]);
+            let gpu_lambda = f64::from(coarse_scalar(&fx, layout::COARSE_S_LAMBDA));
             println!("{tag} (|a| × {scale:.3}): lambda CPU {lambda:.6}, GPU {gpu_lambda:.6}");
             // M is the Galerkin operator of the fine stages, so the correction is the energy
             // minimiser on the coarse field and 4× of it scales back to a quarter
@@ -688,15 +702,7 @@ fn coarse_step_matches_cpu() {
                 (gpu_lambda - lambda).abs() <= 1e-3 * lambda,
                 "{tag}: λ GPU {gpu_lambda} against CPU {lambda}"
             );
-            let w: Vec<[f32; 2]> = fx.gpu.read("warm", n).expect("GPU buffer I/O");
-            let got: Vec<f32> = w.iter().map(|w| w[k]).collect();
-            assert_close(&format!("{tag}_kappa"), &got, &kappa, COARSE_REL_TOL);
-            assert_close(
-                &format!("{tag}_pr"),
-                &col(&fx.read_s(), 2),
-                &pr,
-                COARSE_REL_TOL,
-            );
+            assert_kappa_and_pr(&fx, &tag, k, &kappa, &pr);
         }
     }
 }

@@ -263,7 +263,7 @@ impl CpuSolver {
             Pass::Density => self.compute_density(u, statics),
             Pass::DfsphAlpha => dfsph_alpha::dfsph_alpha(&ctx, &self.density, &mut self.alpha),
             Pass::WarmStart(solve) => self.warm_start(solve),
-            Pass::Coarse(solve) => {
+            Pass::Coarse(solve) | Pass::CoarseStep(solve) => {
                 let kappa = match solve {
                     Solve::Divergence => &mut self.p.kappa_v,
                     Solve::Density => &mut self.p.kappa,
@@ -273,22 +273,15 @@ impl CpuSolver {
                     density: &self.density,
                     nbr: &self.nbr,
                 };
-                self.coarse[solve as usize].correct(&ctx, solve, fields, kappa, &mut self.pr);
-            }
-            Pass::CoarseStep(solve) => {
-                let kappa = match solve {
-                    Solve::Divergence => &mut self.p.kappa_v,
-                    Solve::Density => &mut self.p.kappa,
-                };
-                let fields = coarse::Fields {
-                    vel: &self.p.vel,
-                    density: &self.density,
-                    nbr: &self.nbr,
-                };
-                let c = &self.coarse[solve as usize];
-                let lambda = c.step_length(&ctx, solve, fields, &self.amag, kappa, &mut self.pr);
-                if lambda < 1.0 {
-                    log::debug!("coarse {solve:?} correction scaled back to {lambda:.3}");
+                let c = &mut self.coarse[solve as usize];
+                if matches!(pass, Pass::Coarse(_)) {
+                    c.correct(&ctx, solve, fields, kappa, &mut self.pr);
+                } else {
+                    let lambda =
+                        c.step_length(&ctx, solve, fields, &self.amag, kappa, &mut self.pr);
+                    if lambda < 1.0 {
+                        log::debug!("coarse {solve:?} correction scaled back to {lambda:.3}");
+                    }
                 }
             }
             Pass::ResetWalls => self.wall.begin(),
